@@ -1,0 +1,1 @@
+"""Writers that print tamodel's model network in other tools' languages (UPPAAL, Promela)."""

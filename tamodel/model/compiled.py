@@ -1,0 +1,327 @@
+"""The network compiled to Python closures over a flat integer state.
+
+This is the executable form of the model used by the interpreter (`tamodel
+simulate`, trace replay) and by engines that need to evaluate concrete states.
+Each expression is translated once to Python source and `eval`-ed into a
+function, so a run of thousands of events takes milliseconds, not seconds.
+The semantics are those stated in `tamodel.model.network`.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from tamodel.model.expr import (
+    COMPARE,
+    BinOp,
+    Clock,
+    Const,
+    Expr,
+    InLoc,
+    Ite,
+    Not,
+    Param,
+    Sel,
+    Table,
+    Var,
+    substitute,
+)
+from tamodel.model.network import Edge, Network, Process
+
+
+class ModelError(Exception):
+    """The model itself is wrong (an internal error, not bad user input)."""
+
+
+@dataclass
+class State:
+    """A concrete state: variables, clock values, one location per process, time."""
+
+    v: list[int]
+    c: list[int]
+    loc: list[int]
+    time: int
+
+    def copy(self) -> State:
+        return State(list(self.v), list(self.c), list(self.loc), self.time)
+
+    def key(self, clocks: bool = True) -> tuple[object, ...]:
+        """Hashable identity of the discrete state (and clocks): for cycle detection."""
+        return (tuple(self.v), tuple(self.c) if clocks else (), tuple(self.loc))
+
+
+def _ix(i: int, n: int) -> int:
+    if 0 <= i < n:
+        return i
+    raise ModelError(f"array index {i} out of range 0..{n - 1}")
+
+
+def _div(a: int, b: int) -> int:
+    q = abs(a) // abs(b)
+    return q if (a >= 0) == (b > 0) else -q
+
+
+def _mod(a: int, b: int) -> int:
+    return a - b * _div(a, b)
+
+
+@dataclass(frozen=True)
+class CompiledEdge:
+    process: int
+    index: int
+    edge: Edge
+    src: int
+    dst: int
+    guard: Callable[..., int]
+    update: Callable[..., None]
+    select_names: tuple[str, ...]
+    select_ranges: tuple[range, ...]
+    reads_clock: bool
+
+
+class CompiledNetwork:
+    """Slots for every variable and clock, and compiled guards/updates/invariants."""
+
+    def __init__(self, net: Network) -> None:
+        self.net = net
+        self.var_slot: dict[str, tuple[int, int]] = {}
+        init: list[int] = []
+        self.bounds: list[tuple[int, int]] = []
+        for var in net.variables:
+            self.var_slot[var.name] = (len(init), var.size)
+            init.extend(var.init)
+            self.bounds.extend([(var.lo, var.hi)] * var.size)
+        self.init_v = init
+        self.clock_slot: dict[str, tuple[int, int]] = {}
+        n = 0
+        for ck in net.clocks:
+            self.clock_slot[ck.name] = (n, ck.size)
+            n += ck.size
+        self.n_clocks = n
+        self.tables = {t.name: t.values for t in net.tables}
+        self.proc_index = {p.name: k for k, p in enumerate(net.processes)}
+        self.loc_index: list[dict[str, int]] = [
+            {loc.name: j for j, loc in enumerate(p.template.locations)} for p in net.processes
+        ]
+        self.loc_names = [[loc.name for loc in p.template.locations] for p in net.processes]
+        self.env: dict[str, object] = {"_ix": _ix, "_div": _div, "_mod": _mod}
+        for name, values in self.tables.items():
+            self.env["T_" + name] = values
+        self.edges: list[list[CompiledEdge]] = []
+        self.invariants: list[list[Callable[..., int] | None]] = []
+        self.inv_bounds: list[list[list[tuple[int, Callable[..., int]]]]] = []
+        for k, proc in enumerate(net.processes):
+            self.edges.append([self._edge(k, j, proc, e) for j, e in enumerate(proc.template.edges)])
+            invs: list[Callable[..., int] | None] = []
+            bounds: list[list[tuple[int, Callable[..., int]]]] = []
+            for loc in proc.template.locations:
+                inv = substitute(loc.invariant, dict(proc.args))
+                invs.append(None if inv == Const(1) else self.function(inv))
+                bounds.append([(self.clock_index(ck), self.function(e)) for ck, e in clock_bounds(inv)])
+            self.invariants.append(invs)
+            self.inv_bounds.append(bounds)
+        self.priority_order = sorted(
+            range(len(net.processes)), key=lambda k: (-net.processes[k].priority, k)
+        )
+
+    # -- compilation -----------------------------------------------------------------
+    def clock_index(self, ck: Clock) -> int:
+        base, size = self.clock_slot[ck.name]
+        if ck.index is None:
+            return base
+        if not isinstance(ck.index, Const):
+            raise ModelError(f"clock {ck.name} indexed by a non-constant")
+        return base + _ix(ck.index.value, size)
+
+    def source(self, e: Expr) -> str:
+        """Python source for an expression over `v` (variables), `c` (clocks), `L` (locations)."""
+        if isinstance(e, Const):
+            return str(e.value)
+        if isinstance(e, Var):
+            base, size = self.var_slot[e.name]
+            if e.index is None:
+                return f"v[{base}]"
+            if isinstance(e.index, Const):
+                return f"v[{base + _ix(e.index.value, size)}]"
+            return f"v[{base}+_ix({self.source(e.index)},{size})]"
+        if isinstance(e, Clock):
+            return f"c[{self.clock_index(e)}]"
+        if isinstance(e, Table):
+            n = len(self.tables[e.name])
+            if isinstance(e.index, Const):
+                return str(self.tables[e.name][_ix(e.index.value, n)])
+            return f"T_{e.name}[_ix({self.source(e.index)},{n})]"
+        if isinstance(e, Sel):
+            return "s_" + e.name
+        if isinstance(e, Param):
+            raise ModelError(f"unsubstituted parameter {e.name}")
+        if isinstance(e, InLoc):
+            k = self.proc_index[e.process]
+            return f"(1 if L[{k}]=={self.loc_index[k][e.location]} else 0)"
+        if isinstance(e, Not):
+            return f"(0 if {self.source(e.a)} else 1)"
+        if isinstance(e, Ite):
+            return f"({self.source(e.then)} if {self.source(e.cond)} else {self.source(e.other)})"
+        if isinstance(e, BinOp):
+            a, b = self.source(e.a), self.source(e.b)
+            if e.op in COMPARE:
+                return f"(1 if {a}{e.op}{b} else 0)"
+            if e.op == "&&":
+                return f"(1 if {a} and {b} else 0)"
+            if e.op == "||":
+                return f"(1 if {a} or {b} else 0)"
+            if e.op == "/":
+                return f"_div({a},{b})"
+            if e.op == "%":
+                return f"_mod({a},{b})"
+            return f"({a}{e.op}{b})"
+        raise ModelError(f"cannot compile {e!r}")
+
+    def function(self, e: Expr, sels: Sequence[str] = ()) -> Callable[..., int]:
+        args = ", ".join(["v", "c", "L"] + ["s_" + s for s in sels])
+        fn: Callable[..., int] = eval(f"lambda {args}: {self.source(e)}", self.env)
+        return fn
+
+    def _edge(self, k: int, j: int, proc: Process, edge: Edge) -> CompiledEdge:
+        args = dict(proc.args)
+        sels = tuple(s.name for s in edge.selects)
+        guard = substitute(edge.guard, args)
+        lines = []
+        for a in edge.updates:
+            target = substitute(a.target, args)
+            value = self.source(substitute(a.value, args))
+            if isinstance(target, Clock):
+                lines.append(f"    c[{self.clock_index(target)}] = {value}")
+                continue
+            base, size = self.var_slot[target.name]
+            if target.index is None:
+                slot = str(base)
+            elif isinstance(target.index, Const):
+                slot = str(base + _ix(target.index.value, size))
+            else:
+                slot = f"{base}+_ix({self.source(target.index)},{size})"
+            lines.append(f"    _k = {slot}")
+            lines.append(f"    v[_k] = {value}")
+            lines.append("    _chk(v, _k)")
+        params = ", ".join(["v", "c", "L"] + ["s_" + s for s in sels])
+        src = f"def _upd({params}):\n" + ("\n".join(lines) if lines else "    pass") + "\n"
+        env = dict(self.env)
+        env["_chk"] = self._checker(proc.name, edge)
+        exec(src, env)
+        return CompiledEdge(
+            process=k,
+            index=j,
+            edge=edge,
+            src=self.loc_index[k][edge.src],
+            dst=self.loc_index[k][edge.dst],
+            guard=self.function(guard, sels),
+            update=env["_upd"],
+            select_names=sels,
+            select_ranges=tuple(range(s.lo, s.hi + 1) for s in edge.selects),
+            reads_clock=reads_clock(guard),
+        )
+
+    def _checker(self, proc: str, edge: Edge) -> Callable[[list[int], int], None]:
+        """A bounds check for assignments: a bounded variable leaving its range is a model bug."""
+        bounds = self.bounds
+        names = [name for name, (_, size) in self.var_slot.items() for _ in range(size)]
+
+        def check(v: list[int], k: int) -> None:
+            lo, hi = bounds[k]
+            if not lo <= v[k] <= hi:
+                raise ModelError(
+                    f"{proc} edge {edge.label or edge.src + '->' + edge.dst}: "
+                    f"{names[k]} = {v[k]} outside {lo}..{hi}"
+                )
+
+        return check
+
+    # -- execution -------------------------------------------------------------------
+    def initial(self) -> State:
+        loc = [self.loc_index[k][p.template.initial] for k, p in enumerate(self.net.processes)]
+        return State(list(self.init_v), [0] * self.n_clocks, loc, 0)
+
+    def enabled_edges(self, s: State, k: int) -> list[tuple[CompiledEdge, tuple[int, ...]]]:
+        """Edges of process k enabled in s, each with every select binding that enables it."""
+        out: list[tuple[CompiledEdge, tuple[int, ...]]] = []
+        here = s.loc[k]
+        for ce in self.edges[k]:
+            if ce.src != here:
+                continue
+            if not ce.select_names:
+                if ce.guard(s.v, s.c, s.loc):
+                    out.append((ce, ()))
+                continue
+            for values in itertools.product(*ce.select_ranges):
+                if ce.guard(s.v, s.c, s.loc, *values):
+                    out.append((ce, values))
+        return out
+
+    def next_process(self, s: State) -> tuple[int, list[tuple[CompiledEdge, tuple[int, ...]]]] | None:
+        """The process that fires next (highest priority, then declaration order)."""
+        for k in self.priority_order:
+            options = self.enabled_edges(s, k)
+            if options:
+                edges = {id(ce) for ce, _ in options}
+                if len(edges) > 1:
+                    names = sorted({ce.edge.label for ce, _ in options})
+                    raise ModelError(
+                        f"{self.net.processes[k].name}: several edges enabled at once {names}"
+                    )
+                return k, options
+        return None
+
+    def fire(self, s: State, ce: CompiledEdge, values: tuple[int, ...]) -> State:
+        t = s.copy()
+        ce.update(t.v, t.c, t.loc, *values)
+        t.loc[ce.process] = ce.dst
+        return t
+
+    def max_delay(self, s: State) -> int | None:
+        """How long time may pass before some invariant `clock <= bound` would break."""
+        best: int | None = None
+        for k, locs in enumerate(self.inv_bounds):
+            for ck, bound in locs[s.loc[k]]:
+                room = bound(s.v, s.c, s.loc) - s.c[ck]
+                if best is None or room < best:
+                    best = room
+        return best
+
+    def delay(self, s: State, d: int) -> State:
+        t = s.copy()
+        t.c = [x + d for x in t.c]
+        t.time += d
+        return t
+
+    def read(self, s: State, name: str, index: int | None = None) -> int:
+        base, size = self.var_slot[name]
+        return s.v[base + (_ix(index, size) if index is not None else 0)]
+
+    def clock(self, s: State, name: str, index: int | None = None) -> int:
+        base, size = self.clock_slot[name]
+        return s.c[base + (_ix(index, size) if index is not None else 0)]
+
+    def location(self, s: State, process: str) -> str:
+        k = self.proc_index[process]
+        return self.loc_names[k][s.loc[k]]
+
+
+def clock_bounds(inv: Expr) -> list[tuple[Clock, Expr]]:
+    """Split an invariant (a conjunction of `clock <= expr`) into its bounds."""
+    if inv == Const(1):
+        return []
+    if isinstance(inv, BinOp) and inv.op == "&&":
+        return clock_bounds(inv.a) + clock_bounds(inv.b)
+    if isinstance(inv, BinOp) and inv.op == "<=" and isinstance(inv.a, Clock):
+        return [(inv.a, inv.b)]
+    raise ModelError(f"invariant must be a conjunction of clock <= expr, got {inv!r}")
+
+
+def reads_clock(e: Expr) -> bool:
+    from tamodel.model.expr import children
+
+    if isinstance(e, Clock):
+        return True
+    return any(reads_clock(x) for x in children(e))

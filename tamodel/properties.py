@@ -1,0 +1,179 @@
+"""The properties of DESIGN §7, evaluated on concrete states and time intervals.
+
+State properties (no_stuck, in_free_space) are model expressions checked in every
+state. no_collision is exact in continuous time: between two events every robot
+moves on a straight line at constant speed (or stands still), so over a delay the
+relative motion of two robots is one segment, and whether it enters the disc of
+radius collision distance is decided exactly in rational arithmetic. all_reach is
+checked at the horizon; no_livelock by a repeated state (a lasso).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+
+from tamodel.model.compiled import CompiledNetwork, State
+from tamodel.model.expr import And, InLoc, Or
+from tamodel.system import CONTROLLER, RobotSystem, in_free_space_expr, position_exprs
+
+Point = tuple[Fraction, Fraction]
+
+
+@dataclass(frozen=True)
+class Violation:
+    property: str
+    time_ms: int
+    robots: tuple[str, ...]
+    detail: str
+    kind: str = ""
+    cells: tuple[tuple[int, int], ...] = ()
+    distance_m: float | None = None
+    exact_time_ms: float | None = None
+
+    def to_json(self) -> dict[str, object]:
+        out: dict[str, object] = {
+            "property": self.property,
+            "time_ms": self.time_ms,
+            "robots": list(self.robots),
+            "detail": self.detail,
+        }
+        if self.kind:
+            out["kind"] = self.kind
+        if self.cells:
+            out["cells"] = [list(c) for c in self.cells]
+        if self.distance_m is not None:
+            out["distance_m"] = round(self.distance_m, 4)
+        if self.exact_time_ms is not None:
+            out["exact_time_ms"] = round(self.exact_time_ms, 3)
+        return out
+
+
+def closest_approach(r0: Point, r1: Point) -> tuple[Fraction, Fraction]:
+    """(u, squared distance) of the point of the segment r0 -> r1 nearest the origin."""
+    wx, wy = r1[0] - r0[0], r1[1] - r0[1]
+    ww = wx * wx + wy * wy
+    u = Fraction(0) if ww == 0 else min(Fraction(1), max(Fraction(0), -(r0[0] * wx + r0[1] * wy) / ww))
+    px, py = r0[0] + u * wx, r0[1] + u * wy
+    return u, px * px + py * py
+
+
+def first_entry(r0: Point, r1: Point, d2: Fraction) -> float:
+    """Smallest u in [0,1] where |r0 + u (r1 - r0)|^2 < d2 begins (float; for reports)."""
+    wx, wy = float(r1[0] - r0[0]), float(r1[1] - r0[1])
+    a = wx * wx + wy * wy
+    b = 2 * (float(r0[0]) * wx + float(r0[1]) * wy)
+    c = float(r0[0]) ** 2 + float(r0[1]) ** 2 - float(d2)
+    if c < 0 or a == 0:
+        return 0.0
+    disc = max(0.0, b * b - 4 * a * c)
+    return max(0.0, min(1.0, (-b - disc**0.5) / (2 * a)))
+
+
+class PropertyChecker:
+    """Compiled property expressions for one system, applied to concrete states."""
+
+    def __init__(self, system: RobotSystem, cn: CompiledNetwork) -> None:
+        self.system = system
+        self.cn = cn
+        robots = system.scenario.robots
+        self.ids = [r.id for r in robots]
+        self.pos: list[tuple[Callable[..., int], Callable[..., int], Callable[..., int]]] = []
+        for k, r in enumerate(robots):
+            x, y, d = position_exprs(k, r.id)
+            self.pos.append((cn.function(x), cn.function(y), cn.function(d)))
+        width = system.scenario.map.width
+        self.free = [cn.function(in_free_space_expr(k, width)) for k in range(len(robots))]
+        self.stuck = [cn.function(InLoc(f"{CONTROLLER}_{r.id}", "Stuck")) for r in robots]
+        self.done = [cn.function(InLoc(f"{CONTROLLER}_{r.id}", "Done")) for r in robots]
+        self.all_done = cn.function(And(*(InLoc(f"{CONTROLLER}_{r.id}", "Done") for r in robots)))
+        self.any_stuck = cn.function(Or(*(InLoc(f"{CONTROLLER}_{r.id}", "Stuck") for r in robots)))
+        self.res = system.scenario.map.resolution
+
+    def position(self, s: State, k: int) -> Point:
+        fx, fy, fd = self.pos[k]
+        d = fd(s.v, s.c, s.loc)
+        return Fraction(fx(s.v, s.c, s.loc), d), Fraction(fy(s.v, s.c, s.loc), d)
+
+    def state_violations(self, s: State) -> list[Violation]:
+        out = []
+        for k, rid in enumerate(self.ids):
+            if self.stuck[k](s.v, s.c, s.loc):
+                out.append(Violation("no_stuck", s.time, (rid,), f"{rid} is STUCK",
+                                     cells=(self._cell(s, k),)))
+            if not self.free[k](s.v, s.c, s.loc):
+                out.append(Violation("in_free_space", s.time, (rid,),
+                                     f"{rid} occupies a non-free map cell",
+                                     cells=(self._cell(s, k),)))
+        return out
+
+    def _cell(self, s: State, k: int) -> tuple[int, int]:
+        return (self.cn.read(s, "fx", k), self.cn.read(s, "fy", k))
+
+    def collision(self, s: State, delay: int) -> Violation | None:
+        """The first pair whose centres come closer than the collision distance in [t, t+delay]."""
+        end = self.cn.delay(s, delay)
+        p0 = [self.position(s, k) for k in range(len(self.ids))]
+        p1 = [self.position(end, k) for k in range(len(self.ids))]
+        found: tuple[float, int, int, Fraction] | None = None
+        d2s = self.system.collision_cells2
+        for a in range(len(self.ids)):
+            for b in range(a + 1, len(self.ids)):
+                d2 = d2s[a][b]
+                r0 = (p0[a][0] - p0[b][0], p0[a][1] - p0[b][1])
+                r1 = (p1[a][0] - p1[b][0], p1[a][1] - p1[b][1])
+                if _far(r0, r1, d2):
+                    continue
+                _, dist2 = closest_approach(r0, r1)
+                if dist2 < d2:
+                    u = first_entry(r0, r1, d2)
+                    if found is None or u < found[0]:
+                        found = (u, a, b, dist2)
+        if found is None:
+            return None
+        u, a, b, dist2 = found
+        t_exact = s.time + u * delay
+        return Violation(
+            "no_collision",
+            int(t_exact),
+            (self.ids[a], self.ids[b]),
+            f"{self.ids[a]} and {self.ids[b]} come {float(dist2) ** 0.5 * self.res:.3f} m apart "
+            f"(limit {float(d2s[a][b]) ** 0.5 * self.res:.3f} m)",
+            kind=self.collision_kind(s, end, a, b),
+            cells=(self._cell(s, a), self._cell(s, b)),
+            distance_m=float(dist2) ** 0.5 * self.res,
+            exact_time_ms=float(t_exact),
+        )
+
+    def collision_kind(self, s: State, end: State, a: int, b: int) -> str:
+        """head-on, rear-end, side, crossing/merge, or with a stationary robot."""
+        va = _sub(self.position(end, a), self.position(s, a))
+        vb = _sub(self.position(end, b), self.position(s, b))
+        still_a, still_b = va == (0, 0), vb == (0, 0)
+        if still_a or still_b:
+            return "with a stationary robot"
+        cross = va[0] * vb[1] - va[1] * vb[0]
+        dot = va[0] * vb[0] + va[1] * vb[1]
+        if cross == 0:
+            if dot < 0:
+                return "head-on"
+            rel = _sub(self.position(s, b), self.position(s, a))
+            along = rel[0] * va[1] - rel[1] * va[0]
+            return "rear-end" if along == 0 else "side"
+        tx, ty = self.cn.read(s, "tx", a), self.cn.read(s, "ty", a)
+        if (tx, ty) == (self.cn.read(s, "tx", b), self.cn.read(s, "ty", b)):
+            return "crossing/merge (same target cell)"
+        return "crossing/merge"
+
+
+def _sub(p: Point, q: Point) -> Point:
+    return (p[0] - q[0], p[1] - q[1])
+
+
+def _far(r0: Point, r1: Point, d2: Fraction) -> bool:
+    """Cheap float pre-filter: the segment's bounding box is clear of the disc (with slack)."""
+    lim = float(d2) ** 0.5 + 1e-6
+    x0, x1 = sorted((float(r0[0]), float(r1[0])))
+    y0, y1 = sorted((float(r0[1]), float(r1[1])))
+    return x0 > lim or x1 < -lim or y0 > lim or y1 < -lim

@@ -1,0 +1,270 @@
+"""The route tree: every route a robot can ever drive, computed before checking (DESIGN §5).
+
+A blocked robot backs off b cells along its route and replans with the lane of the
+blocked move marked occupied. That replan ignores history, so its answer depends
+only on (start cell, blocked lane cells): every detour is known in advance and the
+model stays finite. To keep the tree small, a route position only gets detours if
+it is *blockable*: some other robot can ever stand in its lane. Which cells other
+robots can reach depends on their own detours, so blockable positions and detours
+grow together until a fixpoint; this module computes it with a worklist (a lane
+cell watches for the first other robot that can reach it).
+
+Route ids are dense per robot, 0 is the main route; ids and contents depend only on
+the inputs (fixed planner tie-break, fixed processing order).
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+import numpy.typing as npt
+
+from tamodel.discretization import heading_of
+from tamodel.errors import InputError
+from tamodel.gridmap import Cell
+from tamodel.planning import GridPlanner
+
+
+@dataclass(frozen=True)
+class Route:
+    """One route of a robot's tree."""
+
+    id: int  # index in RouteTree.routes; 0 = main route
+    cells: tuple[Cell, ...]
+    depth: int  # replans needed to be on it (main = 0)
+
+
+@dataclass(frozen=True)
+class RouteTree:
+    """A robot's routes and where recovery moves it from one to another."""
+
+    robot: str
+    routes: tuple[Route, ...]
+    # (route id, blocked index p, backed-off cells b) -> route id, None = no route
+    detours: Mapping[tuple[int, int, int], int | None]
+    blockable: Mapping[int, frozenset[int]]  # route id -> blockable indices p
+
+    def detour(self, route: int, p: int, b: int) -> int | None:
+        """Route after backing off b cells from a block at index p of route (None: STUCK)."""
+        return self.detours[(route, p, b)]
+
+
+@dataclass(frozen=True, eq=False)
+class RobotGeometry:
+    """What route planning needs per robot."""
+
+    id: str
+    start: Cell
+    goal: Cell
+    blocked: npt.NDArray[np.bool_]  # planning grid of this robot, [y, x], True = blocked
+    lanes: tuple[tuple[Cell, ...], ...]  # lane offsets per heading 0..7
+    combine_zigzag: bool
+
+
+def lane_cells(cells: Sequence[Cell], p: int, lanes: Sequence[Sequence[Cell]]) -> tuple[Cell, ...]:
+    """Absolute lane cells of the move cells[p] -> cells[p+1]."""
+    x, y = cells[p]
+    nx, ny = cells[p + 1]
+    return tuple((x + dx, y + dy) for dx, dy in lanes[heading_of(nx - x, ny - y)])
+
+
+@dataclass
+class _Builder:
+    """Mutable state of one robot's tree while the fixpoint runs."""
+
+    geometry: RobotGeometry
+    planner: GridPlanner
+    cells: list[tuple[Cell, ...]] = field(default_factory=list)
+    depth: list[int] = field(default_factory=list)
+    by_cells: dict[tuple[Cell, ...], int] = field(default_factory=dict)
+    memo: dict[tuple[Cell, frozenset[Cell]], int | None] = field(default_factory=dict)
+    detours: dict[tuple[int, int, int], int | None] = field(default_factory=dict)
+    blockable: list[set[int]] = field(default_factory=list)
+    expanded: list[set[int]] = field(default_factory=list)
+    reach: set[Cell] = field(default_factory=set)
+
+
+class _Forest:
+    """All robots' trees and the worklist that drives them to the fixpoint."""
+
+    def __init__(
+        self,
+        robots: Sequence[RobotGeometry],
+        backoff_steps: Sequence[int],
+        max_replans: int,
+        limit: int,
+    ) -> None:
+        self.builders = [_Builder(r, GridPlanner(r.blocked)) for r in robots]
+        self.max_back = max(backoff_steps, default=0)
+        self.max_replans = max_replans
+        self.limit = limit
+        self.total = 0
+        self.reached_by: dict[Cell, set[int]] = {}
+        # lane cell -> positions (robot, route, p) waiting for another robot to reach it
+        self.watchers: dict[Cell, list[tuple[int, int, int]]] = {}
+        self.queue: list[tuple[int, int, int, int, int]] = []  # (depth, seq, robot, route, p)
+        self.seq = 0
+
+    def run(self) -> None:
+        for i, builder in enumerate(self.builders):
+            g = builder.geometry
+            main = builder.planner.plan_route(g.start, g.goal, g.combine_zigzag)
+            if main is None:
+                raise InputError(
+                    None,
+                    f"robots.{g.id}",
+                    f"no route from start {g.start} to goal {g.goal} on the planning grid",
+                    hint="check the map, the inflation and the start and goal cells",
+                )
+            self._add_route(i, tuple(main), 0)
+        while self.queue:
+            _, _, i, r, p = heapq.heappop(self.queue)
+            self._expand(i, r, p)
+
+    def _add_route(self, i: int, cells: tuple[Cell, ...], depth: int) -> int:
+        b = self.builders[i]
+        if self.total >= self.limit:
+            raise InputError(
+                None,
+                "recovery.route_tree_limit",
+                f"the route trees grew past the limit of {self.limit} routes "
+                f"(reached {self.total + 1} while adding a route of robot {b.geometry.id})",
+                expected=f"at most {self.limit} routes",
+                found=self.total + 1,
+                hint="raise recovery.route_tree_limit or lower max_replans / backoff_steps",
+            )
+        self.total += 1
+        rid = len(b.cells)
+        b.cells.append(cells)
+        b.depth.append(depth)
+        b.by_cells[cells] = rid
+        b.blockable.append(set())
+        b.expanded.append(set())
+        for c in cells:
+            self._reach(i, c)
+        for p in range(len(cells) - 1):
+            lane = lane_cells(cells, p, b.geometry.lanes)
+            if any(self._reached_by_other(i, c) for c in lane):
+                self._mark_blockable(i, rid, p)
+            else:
+                for c in lane:
+                    self.watchers.setdefault(c, []).append((i, rid, p))
+        return rid
+
+    def _reached_by_other(self, i: int, cell: Cell) -> bool:
+        robots = self.reached_by.get(cell)
+        return robots is not None and (len(robots) > 1 or i not in robots)
+
+    def _reach(self, i: int, cell: Cell) -> None:
+        """Record that robot i can stand on cell; wake other robots' lanes watching it."""
+        robots = self.reached_by.setdefault(cell, set())
+        if i in robots:
+            return
+        robots.add(i)
+        waiting = self.watchers.get(cell)
+        if not waiting:
+            return
+        keep = []
+        for j, r, p in waiting:
+            if j == i:
+                keep.append((j, r, p))
+            elif p not in self.builders[j].blockable[r]:
+                self._mark_blockable(j, r, p)
+        self.watchers[cell] = keep
+
+    def _mark_blockable(self, i: int, r: int, p: int) -> None:
+        b = self.builders[i]
+        b.blockable[r].add(p)
+        self._push(i, r, p)
+
+    def _push(self, i: int, r: int, p: int) -> None:
+        self.seq += 1
+        heapq.heappush(self.queue, (self.builders[i].depth[r], self.seq, i, r, p))
+
+    def _expand(self, i: int, r: int, p: int) -> None:
+        """Detours of blockable position p of route r, for every backoff length."""
+        b = self.builders[i]
+        depth = b.depth[r] + 1
+        if depth > self.max_replans or p in b.expanded[r]:
+            return
+        b.expanded[r].add(p)
+        cells = b.cells[r]
+        lane = b.planner.relevant(lane_cells(cells, p, b.geometry.lanes))
+        for back in range(min(self.max_back, p) + 1):
+            b.detours[(r, p, back)] = self._detour(i, cells[p - back], lane, depth)
+
+    def _detour(self, i: int, start: Cell, lane: frozenset[Cell], depth: int) -> int | None:
+        b = self.builders[i]
+        key = (start, lane)
+        if key in b.memo:
+            rid = b.memo[key]
+        else:
+            g = b.geometry
+            path = b.planner.plan_route(start, g.goal, g.combine_zigzag, lane)
+            if path is None:
+                rid = None
+            elif tuple(path) in b.by_cells:
+                rid = b.by_cells[tuple(path)]
+            else:
+                rid = self._add_route(i, tuple(path), depth)
+            b.memo[key] = rid
+        if rid is not None and b.depth[rid] > depth:
+            self._lower(i, rid, depth)
+        return rid
+
+    def _lower(self, i: int, rid: int, depth: int) -> None:
+        """A route turned out reachable with fewer replans: revisit its detours."""
+        b = self.builders[i]
+        b.depth[rid] = depth
+        b.expanded[rid].clear()
+        for p in sorted(b.blockable[rid]):
+            self._push(i, rid, p)
+
+    def trees(self) -> dict[str, RouteTree]:
+        out: dict[str, RouteTree] = {}
+        for b in self.builders:
+            routes = tuple(
+                Route(rid, cells, depth)
+                for rid, (cells, depth) in enumerate(zip(b.cells, b.depth, strict=True))
+            )
+            out[b.geometry.id] = RouteTree(
+                robot=b.geometry.id,
+                routes=routes,
+                detours=MappingProxyType(dict(sorted(b.detours.items()))),
+                blockable=MappingProxyType(
+                    {rid: frozenset(ps) for rid, ps in enumerate(b.blockable)}
+                ),
+            )
+        return out
+
+
+def build_route_trees(
+    robots: Sequence[RobotGeometry],
+    backoff_steps: Sequence[int],
+    max_replans: int,
+    limit: int,
+) -> dict[str, RouteTree]:
+    """Route trees of all robots at the blockable fixpoint (DESIGN §5).
+
+    A robot blocked at index p of route r may back off any b' in 0..max(backoff_steps)
+    with b' <= p (early stops make every shorter backoff possible), then replans from
+    cells[p-b'] with the lane of the blocked move occupied. Detours are built only while
+    the new depth stays <= max_replans; a robot needing more replans becomes STUCK.
+    Raises InputError('recovery.route_tree_limit') when more than `limit` routes in
+    all are needed, and InputError('robots.<id>') when a robot has no route at all.
+    """
+    forest = _Forest(robots, backoff_steps, max_replans, limit)
+    forest.run()
+    return forest.trees()
+
+
+def tree_size(trees: Mapping[str, RouteTree]) -> dict[str, tuple[int, int]]:
+    """(number of routes, number of route cells) per robot, for `tamodel check`."""
+    return {
+        robot: (len(tree.routes), sum(len(r.cells) for r in tree.routes))
+        for robot, tree in trees.items()
+    }

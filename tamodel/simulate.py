@@ -1,0 +1,280 @@
+"""The interpreter: one concrete run of the model network (`tamodel simulate`).
+
+It evaluates the network exactly as every other backend must read it (see
+`tamodel.model.network`): fire the highest-priority enabled edge, else let time
+pass to the nearest invariant bound, checking collisions over every delay. The
+only freedom is in `select` bindings; a Chooser decides them (seeded random, or
+the choices of a trace being replayed) and every decision is recorded, so any run
+can be re-run exactly.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from tamodel.model.compiled import CompiledEdge, CompiledNetwork, ModelError, State
+from tamodel.properties import PropertyChecker, Violation
+from tamodel.system import CONTROLLER, CONTROLLER_MODE, MOVER, RobotSystem
+from tamodel.trace import Choice, Event, Step, Trace
+
+MAX_EVENTS_PER_INSTANT = 10_000
+
+
+class Chooser(Protocol):
+    def choose(self, time: int, process: str, label: str, names: Sequence[str],
+               options: Sequence[tuple[int, ...]]) -> int: ...
+
+
+class RandomChooser:
+    """Uniform random select bindings from a seed (the same seed gives the same run)."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = random.Random(seed)
+
+    def choose(self, time: int, process: str, label: str, names: Sequence[str],
+               options: Sequence[tuple[int, ...]]) -> int:
+        return self.rng.randrange(len(options))
+
+
+class ReplayError(Exception):
+    """A recorded choice does not fit the run (the trace belongs to another model)."""
+
+
+class ListChooser:
+    """The choices of a recorded trace, in order; an unrecorded choice takes the first option.
+
+    Unrecorded choices happen for engines that record only the choices that matter
+    (e.g. a BMC counterexample leaves no-jitter edges out).
+    """
+
+    def __init__(self, choices: Sequence[Choice], strict: bool = True) -> None:
+        self.choices = list(choices)
+        self.pos = 0
+        self.strict = strict
+
+    def choose(self, time: int, process: str, label: str, names: Sequence[str],
+               options: Sequence[tuple[int, ...]]) -> int:
+        if self.pos < len(self.choices):
+            c = self.choices[self.pos]
+            if (c.time, c.process, c.label) == (time, process, label):
+                self.pos += 1
+                wanted = tuple(c.values[n] for n in names)
+                if wanted in options:
+                    return list(options).index(wanted)
+                raise ReplayError(f"choice {c.values} at {time} ms for {process} {label} "
+                                  "is not possible in this model")
+            if self.strict:
+                raise ReplayError(f"trace expects {c.process} {c.label} at {c.time} ms, "
+                                  f"the model chose at {process} {label} at {time} ms")
+        elif self.strict:
+            raise ReplayError(f"the model needs a choice for {process} {label} at {time} ms "
+                              "that the trace does not record")
+        return 0
+
+
+@dataclass
+class RobotSummary:
+    id: str
+    final_mode: str
+    arrival_ms: int | None
+    moves: int = 0
+    waits: int = 0
+    replans: int = 0
+    backoffs: int = 0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"id": self.id, "final_mode": self.final_mode, "arrival_ms": self.arrival_ms,
+                "moves": self.moves, "waits": self.waits, "replans": self.replans,
+                "backoffs": self.backoffs}
+
+
+@dataclass
+class Run:
+    trace: Trace
+    robots: list[RobotSummary]
+    violations: list[Violation] = field(default_factory=list)
+    final: State | None = None
+
+
+class Interpreter:
+    """Runs a RobotSystem's network; one instance can run many times."""
+
+    def __init__(self, system: RobotSystem) -> None:
+        self.system = system
+        self.cn = CompiledNetwork(system.network)
+        self.props = PropertyChecker(system, self.cn)
+        self.ids = [r.id for r in system.scenario.robots]
+        self.robot_of = {p.name: self.ids[dict(p.args)["i"]] for p in system.network.processes}
+        self.ctl = [self.cn.proc_index[f"{CONTROLLER}_{rid}"] for rid in self.ids]
+        self.mov = [self.cn.proc_index[f"{MOVER}_{rid}"] for rid in self.ids]
+
+    def snapshot(self, s: State) -> tuple[dict[str, Any], ...]:
+        """Every robot's state as the trace shows it."""
+        out = []
+        cn = self.cn
+        for k, rid in enumerate(self.ids):
+            loc = cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
+            x, y = self.props.position(s, k)
+            out.append({
+                "id": rid,
+                "mode": CONTROLLER_MODE[loc],
+                "location": loc,
+                "mover": cn.loc_names[self.mov[k]][s.loc[self.mov[k]]],
+                "cell": [cn.read(s, "fx", k), cn.read(s, "fy", k)],
+                "to": [cn.read(s, "tx", k), cn.read(s, "ty", k)],
+                "perceived": [cn.read(s, "px", k), cn.read(s, "py", k)],
+                "pos": [round(float(x), 4), round(float(y), 4)],
+                "heading": cn.read(s, "head", k),
+                "route": cn.read(s, "route", k) - self.system.route_base[k],
+                "index": cn.read(s, "idx", k),
+                "waits": cn.read(s, "waits", k),
+                "replans": cn.read(s, "replans", k),
+                "record": [
+                    [cn.read(s, "recx", k * len(self.ids) + j), cn.read(s, "recy", k * len(self.ids) + j)]
+                    for j in range(len(self.ids))
+                ],
+            })
+        return tuple(out)
+
+    def run(self, chooser: Chooser, horizon: int | None = None, engine: str = "simulate",
+            stop_at_violation: bool = True, record_steps: bool = True) -> Run:
+        horizon = self.system.horizon if horizon is None else horizon
+        cn, props = self.cn, self.props
+        s = cn.initial()
+        choices: list[Choice] = []
+        steps: list[Step] = []
+        violations: list[Violation] = []
+        summaries = [RobotSummary(rid, "READY", None) for rid in self.ids]
+        seen_states: dict[tuple[object, ...], int] = {}
+        now_slot = cn.clock_slot["now"][0]
+        end = "quiescent"
+        reported: set[tuple[str, str]] = set()
+
+        def note(vs: list[Violation]) -> None:
+            for vio in vs:
+                key = (vio.property, ",".join(vio.robots))
+                if key not in reported:
+                    reported.add(key)
+                    violations.append(vio)
+
+        first = props.collision(s, 0)
+        if first:
+            note([first])
+        while True:
+            events: list[Event] = []
+            for _ in range(MAX_EVENTS_PER_INSTANT):
+                nxt = cn.next_process(s)
+                if nxt is None:
+                    break
+                k, options = nxt
+                ce, values = self._pick(chooser, s, k, options, choices)
+                s = cn.fire(s, ce, values)
+                rid = self.robot_of[cn.net.processes[k].name]
+                events.append(Event(cn.net.processes[k].name, rid, ce.edge.label,
+                                    dict(zip(ce.select_names, values, strict=True))))
+                self._count(summaries[self.ids.index(rid)], ce, s)
+            else:
+                raise ModelError(f"more than {MAX_EVENTS_PER_INSTANT} events at {s.time} ms")
+            if events and record_steps:
+                steps.append(Step(s.time, tuple(events), self.snapshot(s)))
+            note(props.state_violations(s))
+            if violations and stop_at_violation:
+                end = "violation"
+                break
+            if props.all_done(s.v, s.c, s.loc) and cn.max_delay(s) is None:
+                end = "finished"
+                break
+            clocks = list(s.c)
+            clocks[now_slot] = 0
+            key = (tuple(s.v), tuple(clocks), tuple(s.loc))
+            if key in seen_states:
+                note([Violation("no_livelock", s.time, tuple(
+                    rid for k, rid in enumerate(self.ids) if not props.done[k](s.v, s.c, s.loc)),
+                    f"the run repeats the state of {seen_states[key]} ms forever")])
+                end = "livelock"
+                break
+            seen_states[key] = s.time
+            d = cn.max_delay(s)
+            if d is None:
+                break
+            if d <= 0:
+                raise ModelError(f"time cannot advance at {s.time} ms and no edge is enabled")
+            if s.time + d > horizon:
+                hit = props.collision(s, horizon - s.time)
+                if hit:
+                    note([hit])
+                s = cn.delay(s, horizon - s.time)
+                end = "violation" if hit and stop_at_violation else "horizon"
+                break
+            hit = props.collision(s, d)
+            if hit:
+                note([hit])
+                if stop_at_violation:
+                    s = cn.delay(s, hit.time_ms - s.time)
+                    end = "violation"
+                    break
+            s = cn.delay(s, d)
+        for k, summary in enumerate(summaries):
+            loc = cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
+            summary.final_mode = CONTROLLER_MODE[loc]
+        if end != "violation" and not all(x.final_mode == "DONE" for x in summaries):
+            missing = tuple(x.id for x in summaries if x.final_mode != "DONE")
+            note([Violation("all_reach", min(s.time, horizon), missing,
+                            f"not DONE by {horizon} ms: {', '.join(missing)}")])
+        trace = Trace(
+            scenario=str(self.system.scenario.path),
+            digest=self.system.scenario.digest,
+            engine=engine,
+            horizon=horizon,
+            choices=choices,
+            steps=steps,
+            violations=[x.to_json() for x in violations],
+            end=end,
+        )
+        return Run(trace, summaries, violations, s)
+
+    def _pick(self, chooser: Chooser, s: State, k: int,
+              options: list[tuple[CompiledEdge, tuple[int, ...]]],
+              choices: list[Choice]) -> tuple[CompiledEdge, tuple[int, ...]]:
+        if len(options) == 1:
+            return options[0]
+        ce = options[0][0]
+        name = self.cn.net.processes[k].name
+        values = [vals for _, vals in options]
+        j = chooser.choose(s.time, name, ce.edge.label, ce.select_names, values)
+        chosen = options[j]
+        choices.append(Choice(s.time, name, ce.edge.label,
+                              dict(zip(ce.select_names, chosen[1], strict=True))))
+        return chosen
+
+    def _count(self, summary: RobotSummary, ce: CompiledEdge, s: State) -> None:
+        label = ce.edge.label
+        if label == "decide-move":
+            summary.moves += 1
+        elif label in ("decide-wait", "wait"):
+            summary.waits += 1
+        elif label == "recover":
+            summary.backoffs += 1
+        elif label == "replan":
+            summary.replans += 1
+        elif label == "decide-done":
+            summary.arrival_ms = s.time
+
+
+def verdicts(run: Run, properties: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Per property: holds (for this run) or violated, with the time of the first violation."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in properties:
+        vs = [x for x in run.violations if x.property == name]
+        if vs:
+            out[name] = {"verdict": "violated", "time_ms": vs[0].time_ms,
+                         "detail": vs[0].detail, "robots": list(vs[0].robots)}
+        elif run.trace.end == "violation" and name != "no_collision" and any(
+                x.property == "no_collision" for x in run.violations):
+            out[name] = {"verdict": "unknown", "detail": "run stopped at an earlier violation"}
+        else:
+            out[name] = {"verdict": "holds"}
+    return out

@@ -1,0 +1,543 @@
+"""The robot system as one network of timed automata (DESIGN §5-6).
+
+Three templates, each instantiated once per robot `i`:
+
+* Mover (priority 3): turns in place, then crosses to the next cell at constant
+  speed. It publishes the *perceived* cell `px,py` (the cell left until half the
+  crossing, then the cell entered) and raises `arrived[i]`.
+* Scanner (priority 2): every `rate` ms from its phase, records for each other robot
+  j the perceived cell of j if j is in range and field of view, else -1.
+* Controller (priority 1): the navigation policy — decide, wait, back off, replan,
+  DONE, STUCK — reading only its own record.
+
+Priorities give the intra-instant order arrival > scan > decision. All per-robot
+state lives in arrays indexed by the robot; routes, lanes, detours and timings are
+constant tables, so the same network prints to UPPAAL and Promela and encodes in Z3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+
+from tamodel import discretization as disc
+from tamodel.errors import InputError
+from tamodel.gridmap import Cell, planning_blocked
+from tamodel.model.expr import (
+    FALSE,
+    TRUE,
+    And,
+    Clock,
+    Const,
+    Expr,
+    ExprLike,
+    InLoc,
+    Or,
+    Param,
+    Sel,
+    Table,
+    Var,
+    ite,
+    lift,
+    neg,
+)
+from tamodel.model.network import (
+    Assign,
+    ClockDecl,
+    ConstTable,
+    Edge,
+    IntVar,
+    Location,
+    Network,
+    Process,
+    Select,
+    Template,
+)
+from tamodel.planning import route_time_ms
+from tamodel.routes import RobotGeometry, RouteTree, build_route_trees
+from tamodel.scenario import RobotSpec, Scenario
+
+MOVER, SCANNER, CONTROLLER = "Mover", "Scanner", "Controller"
+MODES = ("INIT", "READY", "MOVING", "WAITING", "BACKING", "DONE", "STUCK")
+# Controller locations and the robot mode each one shows in reports and traces.
+CONTROLLER_MODE = {
+    "Init": "READY",
+    "Ready": "READY",
+    "Moving": "MOVING",
+    "Waiting": "WAITING",
+    "Backing": "BACKING",
+    "BackMoving": "BACKING",
+    "Done": "DONE",
+    "Stuck": "STUCK",
+}
+
+i = Param("i")
+
+
+def v(name: str, index: ExprLike | None = None) -> Var:
+    return Var(name, lift(index) if index is not None else i)
+
+
+def ck(name: str) -> Clock:
+    return Clock(name, i)
+
+
+def setv(name: str, value: ExprLike, index: ExprLike | None = None) -> Assign:
+    return Assign(v(name, index), lift(value))
+
+
+@dataclass(frozen=True, eq=False)
+class RobotSystem:
+    """The network plus what reports need to interpret it (routes, geometry, names)."""
+
+    scenario: Scenario
+    network: Network
+    trees: dict[str, RouteTree]
+    route_base: tuple[int, ...]  # global id of robot k's route 0
+    undisturbed_ms: tuple[int, ...]
+    collision_cells2: tuple[tuple[Fraction, ...], ...]  # squared collision distance in cells²
+    horizon: int
+
+    @property
+    def n(self) -> int:
+        return len(self.scenario.robots)
+
+    def process_name(self, role: str, k: int) -> str:
+        return f"{role}_{self.scenario.robots[k].id}"
+
+
+def _lane_tables(sc: Scenario) -> tuple[int, tuple[int, ...]]:
+    """LANE[((i*8+d)*S + dx+K)*S + dy+K] = 1 iff offset (dx,dy) is in robot i's lane for d."""
+    res = sc.map.resolution
+    lanes = [
+        disc.all_lane_offsets(res, r.length, r.width, r.safe_margin, r.stop_zone)
+        for r in sc.robots
+    ]
+    reach = max(max(abs(c) for d in ls for off in d for c in off) for ls in lanes)
+    size = 2 * reach + 1
+    table = [0] * (len(sc.robots) * 8 * size * size)
+    for k, ls in enumerate(lanes):
+        for d in range(8):
+            for dx, dy in ls[d]:
+                table[((k * 8 + d) * size + dx + reach) * size + dy + reach] = 1
+    return reach, tuple(table)
+
+
+def visible_expr(dx: Expr, dy: Expr, head: Expr, sc: Scenario) -> Expr:
+    """Scan visibility of offset (dx, dy) from heading `head`, as exact integer arithmetic.
+
+    Agrees with `discretization.visible` on every offset (tests check it): range on
+    squared cell distance, field of view as a sign or squared-cosine test on the dot
+    product with the heading vector (tables HX, HY).
+    """
+    laser, res = sc.laser, sc.map.resolution
+    r2 = math.floor((laser.max_range / res) ** 2 + 1e-6)
+    dist2 = dx * dx + dy * dy
+    in_range = dist2.le(r2)
+    dot = Table("HX", head) * dx + Table("HY", head) * dy
+    fov = laser.fov
+    if fov >= 360 - 1e-9:
+        cone: Expr = TRUE
+    elif abs(fov - 180) < 1e-9:
+        cone = dot.ge(0)
+    else:
+        cos2 = Fraction(math.cos(math.radians(fov / 2)) ** 2).limit_denominator(10**6)
+        hn2 = Table("HN2", head)  # |heading vector|^2: 1 or 2
+        lhs = dot * dot * cos2.denominator
+        rhs = dist2 * hn2 * cos2.numerator
+        cone = And(dot.gt(0), lhs.ge(rhs)) if fov < 180 else Or(dot.ge(0), lhs.le(rhs))
+    return Or(And(dx.eq(0), dy.eq(0)), And(in_range, cone))
+
+
+def build_system(sc: Scenario) -> RobotSystem:
+    """Plan every route tree and build the network for a validated scenario."""
+    res = sc.map.resolution
+    robots = sc.robots
+    n = len(robots)
+    geoms = [
+        RobotGeometry(
+            id=r.id,
+            start=r.start,
+            goal=r.goal,
+            blocked=planning_blocked(sc.map, sc.inflation_m(r)),
+            lanes=disc.all_lane_offsets(res, r.length, r.width, r.safe_margin, r.stop_zone),
+            combine_zigzag=sc.planner.combine_zigzag,
+        )
+        for r in robots
+    ]
+    trees = build_route_trees(
+        geoms, sc.recovery.backoff_steps, sc.recovery.max_replans, sc.recovery.route_tree_limit
+    )
+    for k, r in enumerate(robots):
+        if not trees[r.id].routes or not trees[r.id].routes[0].cells:
+            raise InputError(sc.path, f"robots[{k}].goal", f"robot {r.id}: goal unreachable")
+
+    # -- route tables: every route of every robot, flattened ------------------------
+    rx: list[int] = []
+    ry: list[int] = []
+    rdir: list[int] = []
+    rbase: list[int] = []
+    route_base: list[int] = []
+    dslot: list[int] = []
+    detour: list[int] = []
+    bmax = max(sc.recovery.backoff_steps)
+    for r in robots:
+        route_base.append(sum(len(trees[q.id].routes) for q in robots[: len(route_base)]))
+    for k, r in enumerate(robots):
+        tree = trees[r.id]
+        for route in tree.routes:
+            rbase.append(len(rx))
+            cells = route.cells
+            blockable = tree.blockable.get(route.id, frozenset())
+            for p, (x, y) in enumerate(cells):
+                rx.append(x)
+                ry.append(y)
+                if p + 1 < len(cells):
+                    nx, ny = cells[p + 1]
+                    rdir.append(disc.heading_of(nx - x, ny - y))
+                else:
+                    rdir.append(0)
+                if p in blockable:
+                    dslot.append(len(detour) // (bmax + 1))
+                    for b in range(bmax + 1):
+                        target = tree.detours.get((route.id, p, b))
+                        detour.append(-1 if target is None else route_base[k] + target)
+                else:
+                    dslot.append(-1)
+    if not detour:
+        detour = [-1]
+
+    lane_reach, lane_table = _lane_tables(sc)
+    lane_size = 2 * lane_reach + 1
+    cross: list[int] = []
+    turn: list[int] = []
+    tol2: list[int] = []
+    maxwait: list[int] = []
+    for r in robots:
+        cross += [disc.edge_ms(res, r.speed), disc.diagonal_ms(res, r.speed)]
+        turn += [disc.turn_ms(0, s, r.turn_rate) for s in range(5)]
+        tol2.append(math.floor(r.tolerance**2 + 1e-9))
+        maxwait.append(-(-r.max_waiting_time // sc.laser.rate))
+    jitter = sc.timing.jitter
+    if jitter and min(cross) - jitter < 1:
+        raise InputError(
+            sc.path, "timing.jitter", "jitter must be smaller than every crossing time",
+            expected=f"< {min(cross)}", found=jitter,
+        )
+    free = tuple(int(x) for x in (sc.map.data == 0).ravel().tolist())  # [y*W + x]
+    width = sc.map.width
+    tables = (
+        ConstTable("RX", tuple(rx), "x of every route cell, all routes of all robots"),
+        ConstTable("RY", tuple(ry), "y of every route cell"),
+        ConstTable("RDIR", tuple(rdir), "heading of the move from this route cell to the next"),
+        ConstTable("RBASE", tuple(rbase), "offset of each route (global id) in RX/RY"),
+        ConstTable("RLEN", tuple(len(trees[r.id].routes[j].cells)
+                                 for r in robots for j in range(len(trees[r.id].routes))),
+                   "number of cells of each route"),
+        ConstTable("DSLOT", tuple(dslot), "detour slot of a blockable route cell, else -1"),
+        ConstTable("DETOUR", tuple(detour),
+                   f"slot*{bmax + 1}+backed -> global route id after replanning, -1 = none"),
+        ConstTable("LANE", lane_table,
+                   f"((i*8+d)*{lane_size}+dx+{lane_reach})*{lane_size}+dy+{lane_reach} -> 1 if the "
+                   "offset blocks robot i's move in heading d"),
+        ConstTable("CROSS", tuple(cross), "i*2 + diagonal -> crossing time (ms)"),
+        ConstTable("TURN", tuple(turn), "i*5 + 45-degree steps -> turning time (ms)"),
+        ConstTable("HX", tuple(h[0] for h in disc.HEADINGS), "heading -> unit step x"),
+        ConstTable("HY", tuple(h[1] for h in disc.HEADINGS), "heading -> unit step y"),
+        ConstTable("HN2", tuple(h[0] ** 2 + h[1] ** 2 for h in disc.HEADINGS), "|step|^2"),
+        ConstTable("GX", tuple(r.goal[0] for r in robots), "goal x"),
+        ConstTable("GY", tuple(r.goal[1] for r in robots), "goal y"),
+        ConstTable("TOL2", tuple(tol2), "goal tolerance squared (cells^2)"),
+        ConstTable("MAXWAIT", tuple(maxwait), "scans blocked before recovery"),
+        ConstTable("BACKOFF", tuple(sc.recovery.backoff_steps), "back-off choices (cells)"),
+        ConstTable("FREE", free, "y*W + x -> 1 if the map cell is free"),
+    )
+
+    # -- variables ------------------------------------------------------------------
+    hi_x, hi_y = sc.map.width - 1, sc.map.height - 1
+    n_routes = len(rbase)
+    max_len = max(len(rt.cells) for t in trees.values() for rt in t.routes)
+    starts = [r.start for r in robots]
+    heads = [_start_heading(r, trees[r.id].routes[0].cells) for r in robots]
+    phase_any = sc.laser.phase is None
+    phase0 = 0 if phase_any else int(sc.laser.phase or 0)
+
+    def arr(name: str, lo: int, hi: int, init: list[int] | int, comment: str) -> IntVar:
+        values = init if isinstance(init, list) else [init] * n
+        return IntVar(name, lo, hi, tuple(values), True, comment)
+
+    variables = (
+        arr("fx", 0, hi_x, [s[0] for s in starts], "cell the robot stands in / leaves (x)"),
+        arr("fy", 0, hi_y, [s[1] for s in starts], "cell the robot stands in / leaves (y)"),
+        arr("tx", 0, hi_x, [s[0] for s in starts], "cell of the current move's end (x)"),
+        arr("ty", 0, hi_y, [s[1] for s in starts], "cell of the current move's end (y)"),
+        arr("px", 0, hi_x, [s[0] for s in starts], "perceived cell: what scanners see (x)"),
+        arr("py", 0, hi_y, [s[1] for s in starts], "perceived cell (y)"),
+        arr("head", 0, 7, heads, "heading 0=E .. 7=SE"),
+        arr("nhead", 0, 7, heads, "heading of the current move"),
+        arr("tturn", 0, max(turn), 0, "turning time of the current move (ms)"),
+        arr("tcross", 1, max(cross) + jitter, 1, "crossing time of the current move (ms)"),
+        arr("route", 0, n_routes - 1, route_base, "global id of the route being followed"),
+        arr("idx", 0, max_len - 1, 0, "index of the current cell on the route"),
+        arr("waits", 0, max(maxwait), 0, "scans spent blocked"),
+        arr("replans", 0, sc.recovery.max_replans + 1, 0, "replans so far"),
+        arr("bpos", 0, max_len - 1, 0, "route index where the robot was blocked"),
+        arr("back", 0, bmax, 0, "cells still to back off"),
+        arr("backed", 0, bmax, 0, "cells backed off so far"),
+        arr("go", 0, 1, 0, "controller -> mover: start the prepared move"),
+        arr("arrived", 0, 1, 0, "mover -> controller: the move ended"),
+        arr("scanned", 0, 1, 0, "scanner -> controller: a fresh record"),
+        arr("finished", 0, 1, 0, "controller is DONE or STUCK (laser off)"),
+        arr("phase", 0, sc.laser.rate - 1, phase0, "ms offset of the first scan"),
+        IntVar("recx", -1, hi_x, (-1,) * (n * n), True, "recx[i*N+j]: robot j's cell (x) in i's record, -1 = unseen"),
+        IntVar("recy", -1, hi_y, (-1,) * (n * n), True, "recy[i*N+j]: robot j's cell (y) in i's record"),
+    )
+    clocks = (
+        ClockDecl("mc", n, True, "mover clock: since the turn or the crossing began"),
+        ClockDecl("sc", n, True, "scanner clock: since the last scan"),
+        ClockDecl("now", 1, False, "global time (never reset)"),
+    )
+
+    templates = (
+        _mover(),
+        _scanner(sc, n, phase_any),
+        _controller(sc, n, lane_reach, lane_size, bmax, jitter),
+    )
+    processes = tuple(
+        Process(f"{t.name}_{r.id}", t, (("i", k),)) for t in templates for k, r in enumerate(robots)
+    )
+    undisturbed = tuple(
+        route_time_ms(trees[r.id].routes[0].cells, res, r.speed, r.turn_rate, heads[k])
+        for k, r in enumerate(robots)
+    )
+    horizon = sc.check.horizon or 3 * max(undisturbed)
+    dist2 = tuple(
+        tuple(
+            (Fraction(repr(disc.collision_distance(a.width, a.collision_margin, b.width,
+                                                   b.collision_margin))) / Fraction(repr(res))) ** 2
+            for b in robots
+        )
+        for a in robots
+    )
+    net = Network(
+        name=sc.name,
+        variables=variables,
+        clocks=clocks,
+        tables=tables,
+        templates=templates,
+        processes=processes,
+        meta={"robots": [r.id for r in robots], "map_width": width},
+    )
+    return RobotSystem(sc, net, trees, tuple(route_base), undisturbed, dist2, horizon)
+
+
+def _start_heading(r: RobotSpec, cells: tuple[Cell, ...]) -> int:
+    """Initial heading: given, else that of the first move (no turn at the start)."""
+    if r.start_heading is not None:
+        return r.start_heading
+    if len(cells) < 2:
+        return 0
+    return disc.heading_of(cells[1][0] - cells[0][0], cells[1][1] - cells[0][1])
+
+
+# -- templates ---------------------------------------------------------------------
+def _mover() -> Template:
+    mc = ck("mc")
+    half = (v("tcross") + 1) // 2
+    return Template(
+        MOVER,
+        (
+            Location("Idle"),
+            Location("Turning", mc.le(v("tturn"))),
+            Location("Crossing", mc.le(half)),
+            Location("Crossing2", mc.le(v("tcross"))),
+        ),
+        "Idle",
+        (
+            Edge("Idle", "Turning", v("go").eq(1), (setv("go", 0), Assign(mc, Const(0))), (),
+                 "start"),
+            Edge("Turning", "Crossing", mc.eq(v("tturn")),
+                 (setv("head", v("nhead")), Assign(mc, Const(0))), (), "turned"),
+            Edge("Crossing", "Crossing2", mc.eq(half),
+                 (setv("px", v("tx")), setv("py", v("ty"))), (), "half"),
+            Edge("Crossing2", "Idle", mc.eq(v("tcross")),
+                 (setv("fx", v("tx")), setv("fy", v("ty")), setv("arrived", 1)), (), "arrive"),
+        ),
+        priority=3,
+        comment="turn in place, then cross to the next cell; perceived cell switches at half",
+    )
+
+
+def _scanner(sc: Scenario, n: int, phase_any: bool) -> Template:
+    scl = ck("sc")
+    period = sc.laser.rate
+    updates: list[Assign] = []
+    for j in range(n):
+        # the record of robot j, unless j is the scanner itself (then it stays -1)
+        dx = v("px", j) - v("px")
+        dy = v("py", j) - v("py")
+        seen = And(i.ne(j), visible_expr(dx, dy, v("head"), sc))
+        slot = i * n + j
+        updates.append(Assign(Var("recx", slot), ite(seen, v("px", j), -1)))
+        updates.append(Assign(Var("recy", slot), ite(seen, v("py", j), -1)))
+    scan = tuple(updates) + (setv("scanned", 1), Assign(scl, Const(0)))
+    locations = [
+        Location("First", scl.le(v("phase"))),
+        Location("Scanning", scl.le(period)),
+        Location("Off"),
+    ]
+    edges = [
+        Edge("First", "Scanning", scl.eq(v("phase")), scan, (), "scan"),
+        Edge("Scanning", "Scanning", And(scl.eq(period), v("finished").eq(0)), scan, (), "scan"),
+        Edge("Scanning", "Off", v("finished").eq(1), (), (), "laser-off"),
+    ]
+    initial = "First"
+    if phase_any:
+        step = sc.laser.phase_step
+        locations.insert(0, Location("Start"))
+        edges.insert(
+            0,
+            Edge("Start", "First", TRUE,
+                 (setv("phase", Sel("ph") * step), Assign(scl, Const(0))),
+                 (Select("ph", 0, (period - 1) // step),), "phase"),
+        )
+        initial = "Start"
+    return Template(SCANNER, tuple(locations), initial, tuple(edges), priority=2,
+                    comment="laser scans: record the perceived cell of every robot in view")
+
+
+def _controller(
+    sc: Scenario, n: int, reach: int, size: int, bmax: int, jitter: int
+) -> Template:
+    k = Table("RBASE", v("route")) + v("idx")
+    fx, fy = v("fx"), v("fy")
+    d = Table("RDIR", k)
+    rec_x = [Var("recx", i * n + j) for j in range(n)]
+    rec_y = [Var("recy", i * n + j) for j in range(n)]
+
+    def lane_hit(j: int) -> Expr:
+        dx, dy = rec_x[j] - fx, rec_y[j] - fy
+        index = ((i * 8 + d) * size + dx + reach) * size + dy + reach
+        return And(rec_x[j].ge(0), dx.ge(-reach), dx.le(reach), dy.ge(-reach), dy.le(reach),
+                   Table("LANE", index).eq(1))
+
+    blocked = Or(*(And(i.ne(j), lane_hit(j)) for j in range(n)))
+    gx, gy = Table("GX", i), Table("GY", i)
+    at_goal = ((fx - gx) * (fx - gx) + (fy - gy) * (fy - gy)).le(Table("TOL2", i))
+    a = (d - v("head") + 8) % 8
+    steps = ite(a.le(4), a, 8 - a)
+    jit_sel = (Select("j", -jitter, jitter),) if jitter else ()
+    jit = Sel("j") if jitter else Const(0)
+
+    def move(cell_k: Expr, heading: Expr, turning: Expr, diag: Expr) -> tuple[Assign, ...]:
+        return (
+            setv("tx", Table("RX", cell_k)),
+            setv("ty", Table("RY", cell_k)),
+            setv("nhead", heading),
+            setv("tturn", turning),
+            setv("tcross", Table("CROSS", i * 2 + diag) + jit),
+            setv("go", 1),
+        )
+
+    forward = move(k + 1, d, Table("TURN", i * 5 + steps), d % 2)
+    backward = move(k - 1, v("head"), Const(0), Table("RDIR", k - 1) % 2)
+    finish = (setv("finished", 1),)
+
+    def decide(src: str, trigger: Expr, clear: tuple[Assign, ...]) -> list[Edge]:
+        return [
+            Edge(src, "Done", And(trigger, at_goal), clear + finish, (), "decide-done"),
+            Edge(src, "Moving", And(trigger, neg(at_goal), neg(blocked)), clear + forward,
+                 jit_sel, "decide-move"),
+            Edge(src, "Waiting", And(trigger, neg(at_goal), blocked),
+                 clear + (setv("waits", 0), setv("bpos", v("idx"))), (), "decide-wait"),
+        ]
+
+    scanned = v("scanned").eq(1)
+    clear_scan = (setv("scanned", 0),)
+    ready_trigger = scanned if _scan_first(sc) else TRUE
+    ready_clear = clear_scan if _scan_first(sc) else ()
+    enter_ready = clear_scan if _scan_first(sc) else ()
+    # any other robot recorded in the cell behind (route index idx-1)
+    behind_x, behind_y = Table("RX", k - 1), Table("RY", k - 1)
+    occupied_behind = Or(
+        *(And(i.ne(j), rec_x[j].eq(behind_x), rec_y[j].eq(behind_y)) for j in range(n))
+    )
+    can_back = And(v("back").gt(0), v("idx").gt(0), neg(occupied_behind))
+    slot = Table("DSLOT", Table("RBASE", v("route")) + v("bpos"))
+    new_route = ite(slot.ge(0), Table("DETOUR", slot * (bmax + 1) + v("backed")), -2)
+    may_replan = v("replans").lt(sc.recovery.max_replans)
+    waits_next = v("waits") + 1
+    edges = (
+        decide("Init", scanned, clear_scan)
+        + [Edge("Moving", "Ready", v("arrived").eq(1),
+                (setv("arrived", 0), setv("idx", v("idx") + 1)) + enter_ready, (), "advance")]
+        + decide("Ready", ready_trigger, ready_clear)
+        + [
+            Edge("Waiting", "Moving", And(scanned, neg(blocked)), clear_scan + forward, jit_sel,
+                 "decide-move"),
+            Edge("Waiting", "Waiting", And(scanned, blocked, waits_next.lt(Table("MAXWAIT", i))),
+                 clear_scan + (setv("waits", waits_next),), (), "wait"),
+            Edge("Waiting", "Backing", And(scanned, blocked, waits_next.ge(Table("MAXWAIT", i))),
+                 clear_scan + (setv("waits", waits_next), setv("back", Table("BACKOFF", Sel("b"))),
+                               setv("backed", 0)),
+                 (Select("b", 0, len(sc.recovery.backoff_steps) - 1),), "recover"),
+            Edge("Backing", "BackMoving", can_back, backward, jit_sel, "back-step"),
+            Edge("BackMoving", "Backing", v("arrived").eq(1),
+                 (setv("arrived", 0), setv("idx", v("idx") - 1), setv("back", v("back") - 1),
+                  setv("backed", v("backed") + 1)), (), "back-arrive"),
+            Edge("Backing", "Ready", And(neg(can_back), may_replan, new_route.ge(0)),
+                 (setv("route", new_route), setv("idx", 0), setv("replans", v("replans") + 1),
+                  setv("waits", 0)) + enter_ready, (), "replan"),
+            Edge("Backing", "Stuck", And(neg(can_back), Or(neg(may_replan), new_route.lt(0))),
+                 (setv("replans", v("replans") + 1),) + finish, (), "stuck"),
+        ]
+    )
+    return Template(
+        CONTROLLER,
+        tuple(Location(name) for name in CONTROLLER_MODE),
+        "Init",
+        tuple(edges),
+        priority=1,
+        comment="navigation policy: decide, wait, back off, replan (reads only its own record)",
+    )
+
+
+def _scan_first(sc: Scenario) -> bool:
+    flags = {r.scan_first for r in sc.robots}
+    if len(flags) > 1:
+        raise InputError(sc.path, "defaults.scan_first",
+                         "scan_first must be the same for every robot in this version",
+                         found=sorted(flags))
+    return flags.pop()
+
+
+# -- expressions the engines and reports read ---------------------------------------
+def position_exprs(k: int, robot_id: str) -> tuple[Expr, Expr, Expr]:
+    """Robot k's exact position as (X, Y, D): x = X/D, y = Y/D in cells, linear in time.
+
+    While crossing, the robot is at from + (to - from) * mc / tcross; otherwise it
+    stands at its `from` cell (during a turn, and after arriving from = to).
+    """
+    idx = Const(k)
+    mover = f"{MOVER}_{robot_id}"
+    moving = Or(InLoc(mover, "Crossing"), InLoc(mover, "Crossing2"))
+    mc = Clock("mc", idx)
+    fx, fy, tx, ty, tc = (Var(nm, idx) for nm in ("fx", "fy", "tx", "ty", "tcross"))
+    return (
+        ite(moving, fx * tc + (tx - fx) * mc, fx),
+        ite(moving, fy * tc + (ty - fy) * mc, fy),
+        ite(moving, tc, 1),
+    )
+
+
+def in_free_space_expr(k: int, width: int) -> Expr:
+    """The cells robot k stands in or moves to are free map cells."""
+    idx = Const(k)
+    return And(
+        Table("FREE", Var("fy", idx) * width + Var("fx", idx)).eq(1),
+        Table("FREE", Var("ty", idx) * width + Var("tx", idx)).eq(1),
+    )
+
+
+__all__ = ["FALSE", "RobotSystem", "build_system", "position_exprs", "in_free_space_expr"]

@@ -1,0 +1,142 @@
+"""One trace format for every engine (documented in docs/trace-format.md).
+
+A trace is what happened in one run of the model: the scenario it belongs to (path
+and digest), the nondeterministic choices made (scan phases, jitter, back-off
+lengths — enough to re-run it), and per instant the events that fired and every
+robot's state afterwards. The interpreter writes it, the BMC engine writes it from
+a counterexample, and `tamodel simulate --replay` re-runs the choices and checks
+that the same steps come out.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tamodel.errors import InputError
+
+FORMAT = "tamodel-trace"
+VERSION = 1
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A select binding: at `time`, `process` fired edge `label` with these values."""
+
+    time: int
+    process: str
+    label: str
+    values: dict[str, int]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"time": self.time, "process": self.process, "label": self.label,
+                "values": dict(self.values)}
+
+
+@dataclass(frozen=True)
+class Event:
+    process: str
+    robot: str
+    label: str
+    values: dict[str, int] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"process": self.process, "robot": self.robot, "label": self.label}
+        if self.values:
+            out["values"] = dict(self.values)
+        return out
+
+
+@dataclass(frozen=True)
+class Step:
+    """One instant: the events that fired at `time` and each robot's state after them."""
+
+    time: int
+    events: tuple[Event, ...]
+    robots: tuple[dict[str, Any], ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"time": self.time, "events": [e.to_json() for e in self.events],
+                "robots": [dict(r) for r in self.robots]}
+
+
+@dataclass
+class Trace:
+    scenario: str
+    digest: str
+    engine: str
+    horizon: int
+    choices: list[Choice]
+    steps: list[Step]
+    violations: list[dict[str, Any]]
+    end: str  # finished | horizon | violation | livelock | quiescent
+    properties: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "scenario": self.scenario,
+            "digest": self.digest,
+            "engine": self.engine,
+            "horizon": self.horizon,
+            "end": self.end,
+            "properties": self.properties,
+            "violations": self.violations,
+            "choices": [c.to_json() for c in self.choices],
+            "steps": [s.to_json() for s in self.steps],
+        }
+
+    def write(self, path: Path) -> None:
+        """Write atomically: a reader never sees half a trace."""
+        write_text_atomic(path, json.dumps(self.to_json(), indent=1) + "\n")
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load_trace(path: Path) -> Trace:
+    """Read a trace file; any problem is an InputError naming the file and key."""
+    try:
+        raw = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(path, None, "trace file not found") from None
+    except OSError as e:
+        raise InputError(path, None, f"cannot read trace: {e.strerror}") from None
+    except json.JSONDecodeError as e:
+        raise InputError(path, None, f"not JSON: {e.msg} at line {e.lineno}") from None
+    if not isinstance(raw, dict) or raw.get("format") != FORMAT:
+        raise InputError(path, "format", "not a tamodel trace", expected=FORMAT,
+                         found=raw.get("format") if isinstance(raw, dict) else type(raw).__name__)
+    if raw.get("version") != VERSION:
+        raise InputError(path, "version", "unsupported trace version", expected=str(VERSION),
+                         found=raw.get("version"))
+    try:
+        choices = [Choice(int(c["time"]), str(c["process"]), str(c["label"]),
+                          {str(k): int(x) for k, x in c["values"].items()})
+                   for c in raw["choices"]]
+        steps = [
+            Step(int(s["time"]),
+                 tuple(Event(e["process"], e["robot"], e["label"], dict(e.get("values", {})))
+                       for e in s["events"]),
+                 tuple(s["robots"]))
+            for s in raw["steps"]
+        ]
+        return Trace(str(raw["scenario"]), str(raw["digest"]), str(raw["engine"]),
+                     int(raw["horizon"]), choices, steps, list(raw["violations"]),
+                     str(raw["end"]), dict(raw.get("properties", {})))
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise InputError(path, None, f"malformed trace ({type(e).__name__}: {e})") from None
