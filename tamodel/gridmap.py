@@ -2,7 +2,12 @@
 
 Cells are addressed in the ROS costmap frame: x is the image column, y points up,
 y = height - 1 - row. `data[y, x]` holds 0 (free), 100 (occupied) or -1 (unknown),
-exactly what nav2's map server would publish in trinary mode.
+exactly what nav2's map server would publish in trinary mode (scale mode adds 1..99,
+raw mode passes pixel values 0..100 through).
+
+Every problem with a map file is an InputError naming the file and the key; the
+planner reads `planning_blocked`, where unknown counts as occupied and everything
+not free is inflated (Chebyshev) by the robot's inflation radius.
 """
 
 from __future__ import annotations

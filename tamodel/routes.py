@@ -98,7 +98,14 @@ class _Forest:
         max_replans: int,
         limit: int,
     ) -> None:
-        self.builders = [_Builder(r, GridPlanner(r.blocked)) for r in robots]
+        planners: dict[tuple[tuple[int, ...], bytes], GridPlanner] = {}
+        self.builders = []
+        for robot in robots:
+            grid = np.ascontiguousarray(robot.blocked, dtype=bool)
+            key = (grid.shape, grid.tobytes())  # robots of one size share a planning grid
+            if key not in planners:
+                planners[key] = GridPlanner(grid)
+            self.builders.append(_Builder(robot, planners[key]))
         self.max_back = max(backoff_steps, default=0)
         self.max_replans = max_replans
         self.limit = limit

@@ -25,7 +25,7 @@ import numpy as np
 import yaml
 
 from tamodel.errors import InputError
-from tamodel.gridmap import Cell, OccupancyMap, load_map, load_scen
+from tamodel.gridmap import ROS_SUFFIXES, Cell, OccupancyMap, load_map, load_scen
 from tamodel.scenario import (
     PROPERTIES,
     Check,
@@ -81,7 +81,7 @@ def _read_yaml(path: Path) -> object:
     except OSError as exc:
         raise InputError(path, None, f"cannot read file: {exc.strerror or exc}") from None
     try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
     except yaml.MarkedYAMLError as exc:
         raise InputError(path, None, _yaml_problem(exc)) from None
     except yaml.YAMLError as exc:
@@ -368,6 +368,11 @@ def _map(ctx: _Ctx, raw: object) -> OccupancyMap:
     path = ctx.file.parent / raw_file
     if not path.is_file():
         raise ctx.error(key, "map file not found", found=str(path))
+    if resolution is not None and path.suffix.lower() in ROS_SUFFIXES:
+        raise ctx.error(
+            "map.resolution", "a ROS map YAML states its own resolution",
+            expected="map.resolution only with a MovingAI .map", found=resolution,
+        )
     return load_map(path, resolution)
 
 
@@ -508,6 +513,12 @@ def _distinct_starts(ctx: _Ctx, robots: tuple[RobotSpec, ...]) -> None:
         seen[r.start] = i
 
 
+def _optional(top: dict[str, object], key: str) -> object:
+    """An optional section; `laser:` with nothing under it means the defaults, like no key."""
+    value = top.get(key)
+    return {} if value is None else value
+
+
 def _name(ctx: _Ctx, raw: object, path: Path) -> str:
     if raw is None:
         return path.stem
@@ -529,25 +540,25 @@ def load_scenario(path: Path) -> Scenario:
         raise ctx.error(None, "empty file", expected="a mapping with at least map and robots")
     top = _mapping(ctx, raw, "", TOP_KEYS)
     omap = _map(ctx, _require(ctx, top, "", "map"))
-    defaults = _section(ctx, top.get("defaults", {}), "defaults", _ROBOT_FIELDS)
+    defaults = _section(ctx, _optional(top, "defaults"), "defaults", _ROBOT_FIELDS)
     base = dataclasses.replace(RobotSpec(id="", start=(0, 0), goal=(0, 0)), **defaults)
     scenario = Scenario(
         name=_name(ctx, top.get("name"), path),
         path=path,
         map=omap,
         robots=_robots(ctx, _require(ctx, top, "", "robots"), base, omap),
-        laser=_laser(ctx, top.get("laser", {})),
+        laser=_laser(ctx, _optional(top, "laser")),
         timing=dataclasses.replace(
-            Timing(), **_section(ctx, top.get("timing", {}), "timing", _TIMING_FIELDS)
+            Timing(), **_section(ctx, _optional(top, "timing"), "timing", _TIMING_FIELDS)
         ),
         planner=dataclasses.replace(
-            Planner(), **_section(ctx, top.get("planner", {}), "planner", _PLANNER_FIELDS)
+            Planner(), **_section(ctx, _optional(top, "planner"), "planner", _PLANNER_FIELDS)
         ),
         recovery=dataclasses.replace(
-            Recovery(), **_section(ctx, top.get("recovery", {}), "recovery", _RECOVERY_FIELDS)
+            Recovery(), **_section(ctx, _optional(top, "recovery"), "recovery", _RECOVERY_FIELDS)
         ),
         check=dataclasses.replace(
-            Check(), **_section(ctx, top.get("check", {}), "check", _CHECK_FIELDS)
+            Check(), **_section(ctx, _optional(top, "check"), "check", _CHECK_FIELDS)
         ),
     )
     return dataclasses.replace(scenario, digest=scenario_digest(scenario))

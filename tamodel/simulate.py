@@ -11,12 +11,13 @@ can be re-run exactly.
 from __future__ import annotations
 
 import random
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from tamodel.model.compiled import CompiledEdge, CompiledNetwork, ModelError, State
 from tamodel.properties import PropertyChecker, Violation
+from tamodel.scenario import PROPERTIES
 from tamodel.system import CONTROLLER, CONTROLLER_MODE, MOVER, RobotSystem
 from tamodel.trace import Choice, Event, Step, Trace
 
@@ -44,35 +45,42 @@ class ReplayError(Exception):
 
 
 class ListChooser:
-    """The choices of a recorded trace, in order; an unrecorded choice takes the first option.
+    """The choices of a recorded trace, matched by (time, process, edge label).
 
-    Unrecorded choices happen for engines that record only the choices that matter
-    (e.g. a BMC counterexample leaves no-jitter edges out).
+    Matching by key rather than by position lets any engine record its choices in
+    its own order within an instant (the BMC fires equal-priority processes in a
+    different but equivalent order). With strict=False a choice the trace does not
+    record takes the first option; with strict=True it is a ReplayError, and so is
+    a recorded choice the run never asks for.
     """
 
     def __init__(self, choices: Sequence[Choice], strict: bool = True) -> None:
-        self.choices = list(choices)
-        self.pos = 0
+        self.pending: dict[tuple[int, str, str], list[Choice]] = {}
+        for c in choices:
+            self.pending.setdefault((c.time, c.process, c.label), []).append(c)
         self.strict = strict
 
     def choose(self, time: int, process: str, label: str, names: Sequence[str],
                options: Sequence[tuple[int, ...]]) -> int:
-        if self.pos < len(self.choices):
-            c = self.choices[self.pos]
-            if (c.time, c.process, c.label) == (time, process, label):
-                self.pos += 1
-                wanted = tuple(c.values[n] for n in names)
-                if wanted in options:
-                    return list(options).index(wanted)
-                raise ReplayError(f"choice {c.values} at {time} ms for {process} {label} "
-                                  "is not possible in this model")
+        queue = self.pending.get((time, process, label))
+        if not queue:
             if self.strict:
-                raise ReplayError(f"trace expects {c.process} {c.label} at {c.time} ms, "
-                                  f"the model chose at {process} {label} at {time} ms")
-        elif self.strict:
-            raise ReplayError(f"the model needs a choice for {process} {label} at {time} ms "
-                              "that the trace does not record")
-        return 0
+                raise ReplayError(f"the model needs a choice for {process} {label} at {time} ms "
+                                  "that the trace does not record")
+            return 0
+        c = queue.pop(0)
+        try:
+            wanted = tuple(c.values[n] for n in names)
+        except KeyError:
+            raise ReplayError(f"choice at {time} ms for {process} {label} names "
+                              f"{sorted(c.values)}, the model selects {list(names)}") from None
+        if wanted not in options:
+            raise ReplayError(f"choice {c.values} at {time} ms for {process} {label} "
+                              "is not possible in this model")
+        return list(options).index(wanted)
+
+    def unused(self) -> list[Choice]:
+        return [c for queue in self.pending.values() for c in queue]
 
 
 @dataclass
@@ -140,8 +148,15 @@ class Interpreter:
         return tuple(out)
 
     def run(self, chooser: Chooser, horizon: int | None = None, engine: str = "simulate",
-            stop_at_violation: bool = True, record_steps: bool = True) -> Run:
+            stop_at_violation: bool = True, record_steps: bool = True,
+            stop_on: Collection[str] | None = None) -> Run:
+        """Run until every robot is finished, the horizon, a livelock, or a violation.
+
+        With stop_at_violation the run ends at the first violation of a property in
+        `stop_on` (default: every property); others are recorded and the run goes on.
+        """
         horizon = self.system.horizon if horizon is None else horizon
+        stopping = set(PROPERTIES if stop_on is None else stop_on)
         cn, props = self.cn, self.props
         s = cn.initial()
         choices: list[Choice] = []
@@ -181,7 +196,7 @@ class Interpreter:
             if events and record_steps:
                 steps.append(Step(s.time, tuple(events), self.snapshot(s)))
             note(props.state_violations(s))
-            if violations and stop_at_violation:
+            if stop_at_violation and any(x.property in stopping for x in violations):
                 end = "violation"
                 break
             if props.all_done(s.v, s.c, s.loc) and cn.max_delay(s) is None:
@@ -207,12 +222,13 @@ class Interpreter:
                 if hit:
                     note([hit])
                 s = cn.delay(s, horizon - s.time)
-                end = "violation" if hit and stop_at_violation else "horizon"
+                end = "violation" if hit and stop_at_violation and "no_collision" in stopping \
+                    else "horizon"
                 break
             hit = props.collision(s, d)
             if hit:
                 note([hit])
-                if stop_at_violation:
+                if stop_at_violation and "no_collision" in stopping:
                     s = cn.delay(s, hit.time_ms - s.time)
                     end = "violation"
                     break

@@ -6,7 +6,6 @@ Expected values are computed by hand from thesis-cases.md (thesis50: 50x50 cells
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from pathlib import Path
 
@@ -15,7 +14,7 @@ import numpy.typing as npt
 import pytest
 
 from tamodel.errors import InputError
-from tamodel.gridmap import Cell
+from tamodel.gridmap import Cell, planning_blocked
 from tamodel.scenario import RobotSpec, Scenario
 from tamodel.scenario_loader import load_scenario, occupied_endpoints
 
@@ -58,16 +57,8 @@ def _error(path: Path) -> InputError:
 
 
 def _planning_grid(s: Scenario, robot: RobotSpec) -> npt.NDArray[np.bool_]:
-    """Free cells after Chebyshev inflation by ceil(inflation / res) (DESIGN §3)."""
-    blocked = ~s.map.free_mask()
-    r = math.ceil(s.inflation_m(robot) / s.map.resolution - 1e-9)
-    grown = blocked.copy()
-    h, w = blocked.shape
-    for dy in range(-r, r + 1):
-        for dx in range(-r, r + 1):
-            src = blocked[max(0, -dy) : h - max(0, dy), max(0, -dx) : w - max(0, dx)]
-            grown[max(0, dy) : h - max(0, -dy), max(0, dx) : w - max(0, -dx)] |= src
-    return np.asarray(~grown)
+    """Free cells of the planner's grid (DESIGN §3: not-free cells inflated, Chebyshev)."""
+    return np.asarray(~planning_blocked(s.map, s.inflation_m(robot)))
 
 
 def _reachable(free: npt.NDArray[np.bool_], start: Cell, goal: Cell) -> bool:
@@ -116,7 +107,9 @@ def test_bundled_scenario_loads_with_free_reachable_endpoints(path: Path) -> Non
         assert _reachable(free, r.start, r.goal), f"{r.id} cannot reach its goal"
 
 
-def test_bundled_scenarios_load_from_any_cwd(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_bundled_scenarios_load_from_any_cwd(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     monkeypatch.chdir(tmp_path)
     assert load_scenario(SCENARIOS / "thesis-working.yaml").map.width == 50
 
@@ -249,6 +242,24 @@ def test_missing_file(tmp_path: Path) -> None:
     assert err.file == str(tmp_path / "nope.yaml") and "not found" in err.problem
 
 
+def test_unreadable_inputs(tmp_path: Path) -> None:
+    assert "directory" in _error(tmp_path).problem
+    bad = tmp_path / "latin1.yaml"
+    bad.write_bytes(b"name: caf\xe9\n")
+    assert "UTF-8" in _error(bad).problem
+
+
+def test_empty_sections_mean_defaults_and_other_types_are_errors(tmp_path: Path) -> None:
+    s = load_scenario(_scenario(tmp_path, ONE_ROBOT, "defaults:\nlaser:\ncheck:\n"))
+    assert s.robots[0] == RobotSpec("a", (5, 34), (45, 1))
+    err = _error(_scenario(tmp_path, ONE_ROBOT, "laser: 140\n"))
+    assert (err.key, err.expected, err.found) == ("laser", "a mapping", 140)
+    err = _error(_scenario(tmp_path, ONE_ROBOT, "speed: 1\n"))
+    assert err.key == "speed" and "defaults" in str(err.hint)
+    err = _error(_scenario(tmp_path, ONE_ROBOT, "check: {properties: [all_reached]}\n"))
+    assert err.hint == "did you mean 'all_reach'?"
+
+
 def test_malformed_yaml_reports_line_and_column(tmp_path: Path) -> None:
     err = _error(_write(tmp_path, "name: x\nrobots: [a, b\nmap: m.yaml\n"))
     assert "malformed YAML at line" in err.problem and "column" in err.problem
@@ -379,7 +390,8 @@ def test_start_outside_the_map_shows_the_cell(tmp_path: Path) -> None:
         "robots[0].start.cell", "cell (50,3) is outside the map", [50, 3],
     )
     assert err.expected == "0 <= x < 50 and 0 <= y < 50"
-    err = _error(_scenario(tmp_path, "  - {id: a, start: {pixel: [0, 50]}, goal: {cell: [1, 1]}}\n"))
+    robots = "  - {id: a, start: {pixel: [0, 50]}, goal: {cell: [1, 1]}}\n"
+    err = _error(_scenario(tmp_path, robots))
     assert err.problem == "cell (50,49) is outside the map"
 
 
@@ -407,8 +419,16 @@ def test_missing_map_file_is_named_at_the_map_key(tmp_path: Path) -> None:
     assert (err.key, err.problem) == ("map", "map file not found")
     err = _error(_write(tmp_path, "map: {file: nowhere.map, resolution: 0.5}\nrobots:\n"))
     assert err.key == "map.file"
+    err = _error(_write(tmp_path, f"map: {{file: {THESIS_MAP}, resolution: 1}}\nrobots:\n"))
+    assert (err.key, err.file) == ("map.resolution", str(tmp_path / "s.yaml"))
     err = _error(_write(tmp_path, f"map: {{file: {THESIS_MAP}, res: 1}}\nrobots:\n"))
     assert (err.key, err.hint) == ("map.res", "did you mean 'resolution'?")
+
+
+def test_map_errors_come_through_from_the_map_loader(tmp_path: Path) -> None:
+    bad_map = _write(tmp_path, "image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n", "m.yaml")
+    err = _error(_write(tmp_path, "map: m.yaml\nrobots:\n" + ONE_ROBOT))
+    assert err.file is not None and err.file.endswith("m.yaml") and err.file == str(bad_map)
 
 
 def test_from_scen_count_beyond_the_file(tmp_path: Path) -> None:

@@ -1,0 +1,1 @@
+"""Verification engines over the model network: Z3 BMC and induction."""

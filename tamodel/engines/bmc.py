@@ -1,0 +1,297 @@
+"""Bounded model checking in Z3 (`tamodel bmc`), one instant per step.
+
+The network is unrolled step by step (tamodel.engines.symbolic). At each step every
+property still open is asked: can it be violated here? A question whose answer is
+already a constant (no choice involved) is answered without the solver. A
+violation becomes a counterexample: the solver's model gives the choices (phases,
+jitter, back-off lengths), the interpreter re-runs them, and the re-run must show
+the same violation — the trace we print is that re-run, so every counterexample
+replays by construction (and a disagreement is reported as an engine error).
+
+Coverage: after each step the engine asks whether any run can still be before the
+horizon and not finished. When none can, every run up to the horizon has been
+explored, and a property that held is *proved for the horizon*; otherwise the
+verdict is "no counterexample up to depth N".
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import z3
+
+from tamodel.engines.symbolic import (
+    INF,
+    SelectRecord,
+    SymbolicNetwork,
+    SymState,
+    Val,
+    arith,
+    as_bool,
+    compare,
+    land,
+    lnot,
+    lor,
+    settle,
+    zb,
+)
+from tamodel.simulate import Interpreter, ListChooser, ReplayError, Run
+from tamodel.system import RobotSystem
+from tamodel.trace import Choice
+
+BMC_PROPERTIES = ("no_collision", "in_free_space", "no_stuck", "all_reach", "no_livelock")
+
+
+class EngineError(Exception):
+    """The engine disagrees with the interpreter: a bug in tamodel, never bad input."""
+
+
+@dataclass
+class PropertyVerdict:
+    name: str
+    verdict: str  # holds | violated | unknown
+    depth: int | None = None
+    scope: str = ""  # "horizon" (proof for the horizon) | "depth" (no cex up to depth)
+    time_ms: int | None = None
+    detail: str = ""
+    robots: tuple[str, ...] = ()
+    run: Run | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"verdict": self.verdict, "depth": self.depth}
+        if self.scope:
+            out["scope"] = self.scope
+        if self.time_ms is not None:
+            out["time_ms"] = self.time_ms
+        if self.detail:
+            out["detail"] = self.detail
+        if self.robots:
+            out["robots"] = list(self.robots)
+        return out
+
+
+@dataclass
+class BmcResult:
+    properties: dict[str, PropertyVerdict]
+    depth: int
+    horizon: int
+    covered: bool  # every run explored up to the horizon
+    solver_calls: int = 0
+    solver_s: float = 0.0
+    elapsed_s: float = 0.0
+    stopped: str = ""  # "", "timeout", "interrupted", "depth"
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+class Bmc:
+    """Incremental BMC of one system; `run` answers the requested properties."""
+
+    def __init__(self, system: RobotSystem, properties: Sequence[str],
+                 horizon: int | None = None,
+                 progress: Callable[[str], None] | None = None) -> None:
+        self.system = system
+        self.props = list(properties)
+        self.horizon = system.horizon if horizon is None else horizon
+        self.sn = SymbolicNetwork(system)
+        self.solver = z3.Solver()
+        self.n_constraints = 0
+        self.selects: list[SelectRecord] = []
+        self.progress = progress or (lambda _msg: None)
+        self.calls = 0
+        self.solver_s = 0.0
+        self.history: list[SymState] = []
+
+    # -- solver -----------------------------------------------------------------------
+    def _sync(self) -> None:
+        new = self.sn.constraints[self.n_constraints:]
+        if new:
+            self.solver.add(*new)
+            self.n_constraints = len(self.sn.constraints)
+
+    def _check(self, term: Val, deadline: float | None) -> z3.CheckSatResult | None:
+        """sat/unsat for `term` under the unrolling; None when the time ran out."""
+        t = settle(as_bool(term))
+        if isinstance(t, int):
+            if not t:
+                return z3.unsat
+            if not self.selects_in_use():
+                return z3.sat
+        self._sync()
+        if deadline is not None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            self.solver.set("timeout", max(1, int(left * 1000)))
+        self.calls += 1
+        t0 = time.perf_counter()
+        r = self.solver.check(zb(t))
+        self.solver_s += time.perf_counter() - t0
+        return None if r == z3.unknown else r
+
+    def selects_in_use(self) -> bool:
+        return bool(self.selects) or bool(self.sn.constraints)
+
+    # -- properties at one step ---------------------------------------------------------
+    def _violations(self, state: SymState, delay: Val, after: SymState,
+                    k: int) -> dict[str, Val]:
+        sn, n = self.sn, self.system.n
+        out: dict[str, Val] = {}
+        if "no_collision" in self.props:
+            term: Val = 0
+            for a in range(n):
+                for b in range(a + 1, n):
+                    term = lor(term, lambda a=a, b=b: sn.collision(state, after, a, b))  # type: ignore[misc]
+            out["no_collision"] = term
+        if "no_stuck" in self.props:
+            term = 0
+            for r in range(n):
+                term = lor(term, lambda r=r: sn.stuck(state, r))  # type: ignore[misc]
+            out["no_stuck"] = term
+        if "in_free_space" in self.props:
+            term = 0
+            for r in range(n):
+                term = lor(term, lambda r=r: lnot(sn.in_free_space(state, r)))  # type: ignore[misc]
+            out["in_free_space"] = term
+        if "all_reach" in self.props:
+            all_done: Val = 1
+            for r in range(n):
+                all_done = land(all_done, lambda r=r: sn.done(state, r))  # type: ignore[misc]
+            crosses = land(compare("<=", state.time, self.horizon),
+                           lambda: compare(">", arith("+", state.time, delay), self.horizon))
+            out["all_reach"] = land(crosses, lambda: lnot(all_done))
+        if "no_livelock" in self.props:
+            out["no_livelock"] = self._lasso(state, k)
+        return out
+
+    def _lasso(self, state: SymState, k: int) -> Val:
+        """The state at the end of instant k equals an earlier one (clocks but `now`)."""
+        now = self.sn.now_slot
+        some_not_done: Val = 0
+        for r in range(self.system.n):
+            some_not_done = lor(some_not_done, lambda r=r: lnot(self.sn.done(state, r)))  # type: ignore[misc]
+        term: Val = 0
+        for old in self.history:
+            same: Val = 1
+            for x, y in zip(old.v + old.loc, state.v + state.loc, strict=True):
+                same = land(same, lambda x=x, y=y: compare("==", x, y))  # type: ignore[misc]
+            for j, (x, y) in enumerate(zip(old.c, state.c, strict=True)):
+                if j != now:
+                    same = land(same, lambda x=x, y=y: compare("==", x, y))  # type: ignore[misc]
+            term = lor(term, lambda s=same: s)  # type: ignore[misc]
+        self.history.append(state)
+        return land(some_not_done, lambda: term)
+
+    # -- the loop -------------------------------------------------------------------------
+    def run(self, max_depth: int | None = None, timeout: float | None = None) -> BmcResult:
+        t_start = time.monotonic()
+        deadline = t_start + timeout if timeout else None
+        open_props = list(self.props)
+        verdicts: dict[str, PropertyVerdict] = {}
+        s = self.sn.initial()
+        k = 0
+        covered = False
+        stopped = ""
+        last_report = t_start
+        limit = max_depth if max_depth is not None else 10**7
+        try:
+            while k < limit and open_props:
+                res = self.sn.step(s, k)
+                self.selects.extend(res.selects)
+                if not isinstance(settle(as_bool(res.unstable)), int) or settle(
+                        as_bool(res.unstable)) == 1:
+                    r = self._check(res.unstable, deadline)
+                    if r == z3.sat:
+                        raise EngineError(f"step {k}: an edge is still enabled after "
+                                          f"{self.sn.rounds} rounds; raise the round bound")
+                terms = self._violations(res.state, res.delay, res.after, k)
+                for name in list(open_props):
+                    r = self._check(terms[name], deadline)
+                    if r is None:
+                        stopped = "timeout"
+                        break
+                    if r == z3.sat:
+                        verdicts[name] = self._counterexample(name, k)
+                        open_props.remove(name)
+                if stopped:
+                    break
+                quiescent = compare("==", res.delay, INF)
+                live = land(lnot(quiescent),
+                            lambda: compare("<=", res.after.time, self.horizon))
+                r = self._check(live, deadline)
+                if r is None:
+                    stopped = "timeout"
+                    break
+                k += 1
+                if r == z3.unsat:
+                    covered = True
+                    break
+                s = self.sn.cut(res.after, k)
+                now = time.monotonic()
+                if now - last_report > 2.0:
+                    last_report = now
+                    shown = s.time if isinstance(s.time, int) else "symbolic"
+                    self.progress(f"depth {k}, model time {shown} ms, {self.calls} solver calls, "
+                                  f"{now - t_start:.1f} s")
+                if deadline is not None and now > deadline:
+                    stopped = "timeout"
+                    break
+            else:
+                if open_props:
+                    stopped = "depth"
+        except KeyboardInterrupt:
+            stopped = "interrupted"
+        for name in open_props:
+            if stopped in ("timeout", "interrupted"):
+                verdicts[name] = PropertyVerdict(name, "unknown", k, "depth",
+                                                 detail=f"{stopped} at depth {k}")
+            elif covered:
+                verdicts[name] = PropertyVerdict(name, "holds", k, "horizon",
+                                                 detail=f"proved for the horizon {self.horizon} ms "
+                                                 f"(every run explored, depth {k})")
+            else:
+                verdicts[name] = PropertyVerdict(name, "holds", k, "depth",
+                                                 detail=f"no counterexample up to depth {k}")
+        elapsed = time.monotonic() - t_start
+        ordered = {p: verdicts[p] for p in self.props}
+        return BmcResult(ordered, k, self.horizon, covered, self.calls, self.solver_s, elapsed,
+                         stopped, {"constraints": len(self.sn.constraints),
+                                   "choice_vars": len(self.selects)})
+
+    def _counterexample(self, name: str, k: int) -> PropertyVerdict:
+        """Read the choices off the model, re-run them, and check the re-run agrees."""
+        choices: list[Choice] = []
+        if self.selects_in_use():
+            model = self.solver.model()
+            for rec in self.selects:
+                fired = model.eval(zb(rec.fired), model_completion=True)
+                if not z3.is_true(fired):
+                    continue
+                when = model.eval(z3.IntVal(rec.time) if isinstance(rec.time, int) else rec.time,
+                                  model_completion=True).as_long()
+                values = {}
+                for nm, val in zip(rec.names, rec.values, strict=True):
+                    values[nm] = val if isinstance(val, int) else model.eval(
+                        val, model_completion=True).as_long()
+                choices.append(Choice(int(when), rec.process, rec.label, values))
+        interp = Interpreter(self.system)
+        try:
+            run = interp.run(ListChooser(choices, strict=True), self.horizon, engine="bmc",
+                             stop_on={name})
+        except ReplayError as e:
+            raise EngineError(f"{name}: the counterexample does not replay: {e}") from None
+        hits = [v for v in run.violations if v.property == name]
+        if not hits:
+            raise EngineError(f"{name}: BMC found a violation at depth {k} that the "
+                              "interpreter does not reproduce")
+        v = hits[0]
+        return PropertyVerdict(name, "violated", k, "", v.time_ms, v.detail, v.robots, run)
+
+
+def bmc(system: RobotSystem, properties: Sequence[str], max_depth: int | None = None,
+        timeout: float | None = None, horizon: int | None = None,
+        progress: Callable[[str], None] | None = None) -> BmcResult:
+    """Check `properties` by BMC; see Bmc."""
+    return Bmc(system, properties, horizon, progress).run(max_depth, timeout)

@@ -1,0 +1,554 @@
+"""The model network as a Z3 transition relation, by partial evaluation.
+
+A state is a list of values, each a Python int when it is known and a Z3 term when
+it depends on a choice (scan phase, jitter, back-off). Every model expression is
+evaluated with that mix: concrete operands are computed in Python, and only what
+depends on a choice becomes a Z3 term. This is the "deterministic macro-steps with
+concrete values simplified away" lesson of STYLE.md taken to its end: a run without
+choices never reaches the solver, and a run with a few choices carries only the
+terms those choices touch.
+
+One BMC step is one instant (a macro-step):
+  1. the events due now, in rounds over the processes in priority order
+     (Mover > Scanner > Controller), each process firing its enabled edge; the
+     builder guarantees that equal-priority edges of different processes commute,
+     so this order gives the interpreter's state at the end of the instant;
+  2. a delay to the nearest invariant bound (INF when nothing is due: quiescent).
+Symbolic terms that are not constants are cut into fresh variables at the end of
+every step ("name big terms at cut points"), so the formulas of step k only
+mention the variables of step k-1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Union
+
+import z3
+
+from tamodel.model.compiled import CompiledNetwork, ModelError, clock_bounds
+from tamodel.model.expr import (
+    ARITH,
+    COMPARE,
+    BinOp,
+    Clock,
+    Const,
+    Expr,
+    InLoc,
+    Ite,
+    Not,
+    Param,
+    Sel,
+    Table,
+    Var,
+    children,
+    substitute,
+)
+from tamodel.model.network import Edge
+from tamodel.system import RobotSystem, in_free_space_expr, position_exprs
+
+Val = Union[int, z3.ExprRef]
+INF = 10**9
+DEFAULT_ROUNDS = 8
+
+
+def is_int(x: Val) -> bool:
+    return isinstance(x, int)
+
+
+def as_bool(x: Val) -> Val:
+    """A value as a truth value: Python int 0/1, or a Z3 Bool."""
+    if isinstance(x, int):
+        return 1 if x else 0
+    if z3.is_bool(x):
+        return x
+    return x != 0
+
+
+def as_int(x: Val) -> Val:
+    if isinstance(x, int):
+        return x
+    if z3.is_bool(x):
+        return z3.If(x, z3.IntVal(1), z3.IntVal(0))
+    return x
+
+
+def z(x: Val) -> z3.ExprRef:
+    """A Z3 term for any value (ints become Int constants)."""
+    return z3.IntVal(x) if isinstance(x, int) else x
+
+
+def zb(x: Val) -> z3.BoolRef:
+    b = as_bool(x)
+    return z3.BoolVal(bool(b)) if isinstance(b, int) else b
+
+
+def settle(x: Val) -> Val:
+    """Simplify a term; a term that simplifies to a value becomes a Python int."""
+    if isinstance(x, int):
+        return x
+    y = z3.simplify(x)
+    if z3.is_int_value(y):
+        return int(y.as_long())
+    if z3.is_true(y):
+        return 1
+    if z3.is_false(y):
+        return 0
+    return y
+
+
+def ite(c: Val, a: Val, b: Val) -> Val:
+    cb = as_bool(c)
+    if isinstance(cb, int):
+        return a if cb else b
+    if isinstance(a, int) and isinstance(b, int) and a == b:
+        return a
+    if not isinstance(a, int) and not isinstance(b, int) and a.eq(b):
+        return a
+    return z3.If(cb, z(as_int(a)), z(as_int(b)))
+
+
+def land(a: Val, b: Callable[[], Val]) -> Val:
+    """Short-circuit conjunction (b is only evaluated when a may be true)."""
+    x = as_bool(a)
+    if isinstance(x, int):
+        return as_bool(b()) if x else 0
+    y = as_bool(b())
+    if isinstance(y, int):
+        return x if y else 0
+    return z3.And(x, y)
+
+
+def lor(a: Val, b: Callable[[], Val]) -> Val:
+    x = as_bool(a)
+    if isinstance(x, int):
+        return 1 if x else as_bool(b())
+    y = as_bool(b())
+    if isinstance(y, int):
+        return 1 if y else x
+    return z3.Or(x, y)
+
+
+def lnot(a: Val) -> Val:
+    x = as_bool(a)
+    return (0 if x else 1) if isinstance(x, int) else z3.Not(x)
+
+
+def arith(op: str, a: Val, b: Val) -> Val:
+    if isinstance(a, int) and isinstance(b, int):
+        if op == "+":
+            return a + b
+        if op == "-":
+            return a - b
+        if op == "*":
+            return a * b
+        if op == "/":
+            q = abs(a) // abs(b)
+            return q if (a >= 0) == (b > 0) else -q
+        if op == "%":
+            q = abs(a) // abs(b)
+            q = q if (a >= 0) == (b > 0) else -q
+            return a - b * q
+    x, y = z(as_int(a)), z(as_int(b))
+    if op == "+":
+        return x + y
+    if op == "-":
+        return x - y
+    if op == "*":
+        return x * y
+    if op == "/":
+        return x / y  # Z3 Int division floors; model divisions have non-negative operands
+    return x % y
+
+
+def compare(op: str, a: Val, b: Val) -> Val:
+    if isinstance(a, int) and isinstance(b, int):
+        return int(
+            {"==": a == b, "!=": a != b, "<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b}[op]
+        )
+    x, y = z(as_int(a)), z(as_int(b))
+    if op == "==":
+        return x == y
+    if op == "!=":
+        return x != y
+    if op == "<":
+        return x < y
+    if op == "<=":
+        return x <= y
+    if op == ">":
+        return x > y
+    return x >= y
+
+
+@dataclass
+class SymState:
+    v: list[Val]
+    c: list[Val]
+    loc: list[Val]
+    time: Val
+
+    def copy(self) -> SymState:
+        return SymState(list(self.v), list(self.c), list(self.loc), self.time)
+
+    def concrete(self) -> bool:
+        return all(isinstance(x, int) for x in (*self.v, *self.c, *self.loc, self.time))
+
+
+@dataclass(frozen=True)
+class SelectRecord:
+    """A choice variable: which edge it belongs to and when it is taken."""
+
+    step: int
+    process: str
+    label: str
+    names: tuple[str, ...]
+    values: tuple[Val, ...]
+    fired: Val
+    time: Val
+
+
+@dataclass
+class StepResult:
+    state: SymState  # after the events of the instant, before the delay
+    delay: Val  # to the next instant; INF when quiescent
+    after: SymState  # after the delay (the next step's start)
+    selects: list[SelectRecord] = field(default_factory=list)
+    unstable: Val = 0  # an edge is still enabled after the last round (encoding too short)
+
+
+class SymbolicNetwork:
+    """Evaluates the network's expressions and edges on SymStates."""
+
+    def __init__(self, system: RobotSystem, rounds: int = DEFAULT_ROUNDS) -> None:
+        self.system = system
+        self.cn = CompiledNetwork(system.network)
+        self.net = system.network
+        self.rounds = rounds
+        self.constraints: list[z3.BoolRef] = []
+        self.fresh = 0
+        self.table_fns: dict[str, z3.FuncDeclRef] = {}
+        self.procs = self.net.processes
+        self.args = [dict(p.args) for p in self.procs]
+        self.edges: list[list[tuple[Edge, Expr, list[tuple[Var | Clock, Expr]]]]] = []
+        for k, p in enumerate(self.procs):
+            inst = []
+            for e in p.template.edges:
+                guard = substitute(e.guard, self.args[k])
+                if _mentions_select(guard):
+                    raise ModelError(f"{p.name}: guards must not read select variables")
+                ups = [(substitute(a.target, self.args[k]), substitute(a.value, self.args[k]))
+                       for a in e.updates]
+                inst.append((e, guard, ups))  # type: ignore[arg-type]
+            self.edges.append(inst)
+        self.bounds = [
+            [[(self.cn.clock_index(ck), substitute(b, self.args[k]))
+              for ck, b in clock_bounds(substitute(loc.invariant, self.args[k]))]
+             for loc in p.template.locations]
+            for k, p in enumerate(self.procs)
+        ]
+        robots = system.scenario.robots
+        self.position = [position_exprs(k, r.id) for k, r in enumerate(robots)]
+        self.free_space = [in_free_space_expr(k, system.scenario.map.width)
+                           for k in range(len(robots))]
+        self.now_slot = self.cn.clock_slot["now"][0]
+
+    # -- values -----------------------------------------------------------------------
+    def new_var(self, name: str, lo: int | None = None, hi: int | None = None) -> z3.ArithRef:
+        self.fresh += 1
+        x = z3.Int(f"{name}!{self.fresh}")
+        if lo is not None:
+            self.constraints.append(x >= lo)
+        if hi is not None:
+            self.constraints.append(x <= hi)
+        return x
+
+    def table(self, name: str, index: Val) -> Val:
+        values = self.cn.tables[name]
+        if isinstance(index, int):
+            if 0 <= index < len(values):
+                return values[index]
+            return 0  # only ever read under a false guard (short-circuit in the interpreter)
+        fn = self.table_fns.get(name)
+        if fn is None:
+            fn = z3.Function(f"T_{name}", z3.IntSort(), z3.IntSort())
+            self.table_fns[name] = fn
+            self.constraints.extend(fn(j) == x for j, x in enumerate(values))
+        return fn(index)
+
+    def slot(self, e: Var | Clock, s: SymState, sels: dict[str, Val]) -> tuple[str, int | Val]:
+        """('v'|'c', slot index or symbolic index term)."""
+        if isinstance(e, Clock):
+            return "c", self.cn.clock_index(e)
+        base, size = self.cn.var_slot[e.name]
+        if e.index is None:
+            return "v", base
+        idx = self.eval(e.index, s, sels)
+        if isinstance(idx, int):
+            if not 0 <= idx < size:
+                raise ModelError(f"{e.name}[{idx}] out of range")
+            return "v", base + idx
+        return "v", (base, size, idx)  # type: ignore[return-value]
+
+    def eval(self, e: Expr, s: SymState, sels: dict[str, Val]) -> Val:
+        if isinstance(e, Const):
+            return e.value
+        if isinstance(e, Var):
+            _, where = self.slot(e, s, sels)
+            if isinstance(where, tuple):
+                base, size, idx = where
+                out: Val = s.v[base + size - 1]
+                for j in range(size - 2, -1, -1):
+                    out = ite(compare("==", idx, j), s.v[base + j], out)
+                return out
+            return s.v[where]  # type: ignore[index]
+        if isinstance(e, Clock):
+            return s.c[self.cn.clock_index(e)]
+        if isinstance(e, Table):
+            return self.table(e.name, self.eval(e.index, s, sels))
+        if isinstance(e, Sel):
+            return sels[e.name]
+        if isinstance(e, InLoc):
+            k = self.cn.proc_index[e.process]
+            return compare("==", s.loc[k], self.cn.loc_index[k][e.location])
+        if isinstance(e, Not):
+            return lnot(self.eval(e.a, s, sels))
+        if isinstance(e, Ite):
+            c = as_bool(self.eval(e.cond, s, sels))
+            if isinstance(c, int):
+                return self.eval(e.then if c else e.other, s, sels)
+            return ite(c, self.eval(e.then, s, sels), self.eval(e.other, s, sels))
+        if isinstance(e, BinOp):
+            if e.op == "&&":
+                return land(self.eval(e.a, s, sels), lambda: self.eval(e.b, s, sels))
+            if e.op == "||":
+                return lor(self.eval(e.a, s, sels), lambda: self.eval(e.b, s, sels))
+            a, b = self.eval(e.a, s, sels), self.eval(e.b, s, sels)
+            if e.op in COMPARE:
+                return compare(e.op, a, b)
+            if e.op in ARITH:
+                return arith(e.op, a, b)
+        if isinstance(e, Param):
+            raise ModelError(f"unsubstituted parameter {e.name}")
+        raise ModelError(f"cannot evaluate {e!r}")
+
+    # -- one instant --------------------------------------------------------------------
+    def initial(self) -> SymState:
+        s = self.cn.initial()
+        return SymState(list(s.v), list(s.c), list(s.loc), 0)
+
+    def fire_round(self, s: SymState, k: int, step: int, out: list[SelectRecord]) -> SymState:
+        """Process k fires its enabled edge, if any (symbolically: an ITE over its edges)."""
+        here = s.loc[k]
+        options: list[tuple[Val, SymState, int]] = []
+        for e, guard, ups in self.edges[k]:
+            src = self.cn.loc_index[k][e.src]
+            at = compare("==", here, src)
+            if isinstance(at, int) and not at:
+                continue
+            en = land(at, lambda g=guard: self.eval(g, s, {}))  # type: ignore[misc]
+            if isinstance(en, int) and not en:
+                continue
+            sels: dict[str, Val] = {}
+            for sel in e.selects:
+                if sel.lo == sel.hi:
+                    sels[sel.name] = sel.lo
+                else:
+                    sels[sel.name] = self.new_var(f"{self.procs[k].name}.{e.label}.{sel.name}",
+                                                  sel.lo, sel.hi)
+            t = s.copy()
+            for target, value in ups:
+                val = self.eval(value, t, sels)
+                kind, where = self.slot(target, t, sels)
+                if kind == "c":
+                    t.c[where] = val  # type: ignore[index]
+                elif isinstance(where, tuple):
+                    base, size, idx = where
+                    for j in range(size):
+                        t.v[base + j] = ite(compare("==", idx, j), val, t.v[base + j])
+                else:
+                    t.v[where] = val  # type: ignore[index]
+            t.loc[k] = self.cn.loc_index[k][e.dst]
+            if any(not isinstance(x, int) for x in sels.values()):
+                out.append(SelectRecord(step, self.procs[k].name, e.label,
+                                        tuple(sels), tuple(sels.values()), en, s.time))
+            if isinstance(en, int):
+                return t  # the one enabled edge (guards of a process are disjoint)
+            options.append((en, t, 0))
+        if not options:
+            return s
+        merged = s
+        for en, t, _ in reversed(options):
+            merged = merge(en, t, merged)
+        return merged
+
+    def enabled_any(self, s: SymState) -> Val:
+        out: Val = 0
+        for k in range(len(self.procs)):
+            for e, guard, _ in self.edges[k]:
+                at = compare("==", s.loc[k], self.cn.loc_index[k][e.src])
+                en = land(at, lambda g=guard: self.eval(g, s, {}))  # type: ignore[misc]
+                out = lor(out, lambda x=en: x)  # type: ignore[misc]
+        return out
+
+    def delay(self, s: SymState) -> Val:
+        best: Val = INF
+        for k in range(len(self.procs)):
+            bound: Val = INF
+            for j in range(len(self.bounds[k]) - 1, -1, -1):
+                room: Val = INF
+                for ck, b in self.bounds[k][j]:
+                    r = arith("-", self.eval(b, s, {}), s.c[ck])
+                    room = r if isinstance(room, int) and room == INF else _min(room, r)
+                at = compare("==", s.loc[k], j)
+                if isinstance(at, int):
+                    if at:
+                        bound = room
+                        break
+                    continue
+                bound = ite(at, room, bound)
+            best = _min(best, bound)
+        return best
+
+    def advance(self, s: SymState, d: Val) -> SymState:
+        dd = ite(compare("==", d, INF), 0, d)
+        t = s.copy()
+        t.c = [arith("+", x, dd) for x in s.c]
+        t.time = arith("+", s.time, dd)
+        return t
+
+    def step(self, s: SymState, k: int) -> StepResult:
+        records: list[SelectRecord] = []
+        order = self.cn.priority_order
+        for _ in range(self.rounds):
+            before = s
+            for p in order:
+                s = self.fire_round(s, p, k, records)
+            if s is before or (s.concrete() and before.concrete() and _same(s, before)):
+                break
+        unstable = self.enabled_any(s)
+        d = self.delay(s)
+        after = self.advance(s, d)
+        return StepResult(s, d, after, records, unstable)
+
+    # -- properties -----------------------------------------------------------------------
+    def point(self, s: SymState, k: int) -> tuple[Val, Val, Val]:
+        x, y, d = self.position[k]
+        return self.eval(x, s, {}), self.eval(y, s, {}), self.eval(d, s, {})
+
+    def collision(self, a_state: SymState, b_state: SymState, a: int, b: int) -> Val:
+        """Robots a and b come closer than the collision distance between the two states.
+
+        Positions are X/D with D constant over the delay; with Q = Da*Db the relative
+        positions at the two ends are integer vectors R0, R1 over Q, and the segment
+        R0 -> R1 enters the disc |r| < d iff (cases on where the nearest point lies)
+        m*|R|^2 < n*Q^2 for an end point, or m*(R0 x W)^2 < n*Q^2*|W|^2 inside.
+        """
+        d2 = self.system.collision_cells2[a][b]
+        n, m = d2.numerator, d2.denominator
+        xa0, ya0, da = self.point(a_state, a)
+        xb0, yb0, db = self.point(a_state, b)
+        xa1, ya1, _ = self.point(b_state, a)
+        xb1, yb1, _ = self.point(b_state, b)
+        if all(isinstance(x, int) for x in (xa0, ya0, da, xb0, yb0, db, xa1, ya1, xb1, yb1)):
+            return int(_collides_int(xa0, ya0, xb0, yb0, xa1, ya1, xb1, yb1,  # type: ignore[arg-type]
+                                     da, db, n, m))  # type: ignore[arg-type]
+        q = arith("*", da, db)
+        r0x = arith("-", arith("*", xa0, db), arith("*", xb0, da))
+        r0y = arith("-", arith("*", ya0, db), arith("*", yb0, da))
+        r1x = arith("-", arith("*", xa1, db), arith("*", xb1, da))
+        r1y = arith("-", arith("*", ya1, db), arith("*", yb1, da))
+        wx, wy = arith("-", r1x, r0x), arith("-", r1y, r0y)
+        lim = arith("*", n, arith("*", q, q))
+
+        def norm2(x: Val, y: Val) -> Val:
+            return arith("+", arith("*", x, x), arith("*", y, y))
+
+        dot0 = arith("+", arith("*", r0x, wx), arith("*", r0y, wy))
+        dot1 = arith("+", arith("*", r1x, wx), arith("*", r1y, wy))
+        cross = arith("-", arith("*", r0x, wy), arith("*", r0y, wx))
+        at0 = compare("<", arith("*", m, norm2(r0x, r0y)), lim)
+        at1 = compare("<", arith("*", m, norm2(r1x, r1y)), lim)
+        inside = compare("<", arith("*", m, arith("*", cross, cross)),
+                         arith("*", lim, norm2(wx, wy)))
+        return ite(compare(">=", dot0, 0), at0, ite(compare("<=", dot1, 0), at1, inside))
+
+    def stuck(self, s: SymState, k: int) -> Val:
+        rid = self.system.scenario.robots[k].id
+        return self.eval(InLoc(f"Controller_{rid}", "Stuck"), s, {})
+
+    def done(self, s: SymState, k: int) -> Val:
+        rid = self.system.scenario.robots[k].id
+        return self.eval(InLoc(f"Controller_{rid}", "Done"), s, {})
+
+    def in_free_space(self, s: SymState, k: int) -> Val:
+        return self.eval(self.free_space[k], s, {})
+
+    # -- cut points ------------------------------------------------------------------------
+    def cut(self, s: SymState, step: int) -> SymState:
+        """Replace every symbolic, non-variable value by a fresh variable (equal to it)."""
+        t = s.copy()
+        for vec, prefix in ((t.v, "v"), (t.c, "c"), (t.loc, "l")):
+            for j, x in enumerate(vec):
+                vec[j] = self._cut_one(x, f"{prefix}{j}@{step}")
+        t.time = self._cut_one(t.time, f"t@{step}")
+        return t
+
+    def _cut_one(self, x: Val, name: str) -> Val:
+        x = settle(x)
+        if isinstance(x, int) or z3.is_const(x):
+            return x
+        if z3.is_bool(x):
+            x = z3.If(x, z3.IntVal(1), z3.IntVal(0))
+        fresh = self.new_var(name)
+        self.constraints.append(fresh == x)
+        return fresh
+
+
+def merge(c: Val, a: SymState, b: SymState) -> SymState:
+    return SymState(
+        [ite(c, x, y) for x, y in zip(a.v, b.v, strict=True)],
+        [ite(c, x, y) for x, y in zip(a.c, b.c, strict=True)],
+        [ite(c, x, y) for x, y in zip(a.loc, b.loc, strict=True)],
+        ite(c, a.time, b.time),
+    )
+
+
+def _same(a: SymState, b: SymState) -> bool:
+    return a.v == b.v and a.c == b.c and a.loc == b.loc and a.time == b.time
+
+
+def _min(a: Val, b: Val) -> Val:
+    if isinstance(a, int) and isinstance(b, int):
+        return min(a, b)
+    return ite(compare("<=", a, b), a, b)
+
+
+def _mentions_select(e: Expr) -> bool:
+    return isinstance(e, Sel) or any(_mentions_select(x) for x in children(e))
+
+
+def _collides_int(xa0: int, ya0: int, xb0: int, yb0: int, xa1: int, ya1: int, xb1: int,
+                  yb1: int, da: int, db: int, n: int, m: int) -> bool:
+    """Exact integer version of SymbolicNetwork.collision for concrete positions."""
+    q = da * db
+    r0x, r0y = xa0 * db - xb0 * da, ya0 * db - yb0 * da
+    r1x, r1y = xa1 * db - xb1 * da, ya1 * db - yb1 * da
+    wx, wy = r1x - r0x, r1y - r0y
+    lim = n * q * q
+    if r0x * wx + r0y * wy >= 0:
+        return m * (r0x * r0x + r0y * r0y) < lim
+    if r1x * wx + r1y * wy <= 0:
+        return m * (r1x * r1x + r1y * r1y) < lim
+    cross = r0x * wy - r0y * wx
+    return m * cross * cross < lim * (wx * wx + wy * wy)
+
+
+def fraction_check(p0: Sequence[Fraction], p1: Sequence[Fraction], d2: Fraction) -> bool:
+    """Reference for tests: the Fraction-based check used by the interpreter."""
+    from tamodel.properties import closest_approach
+
+    r0 = (p0[0], p0[1])
+    r1 = (p1[0], p1[1])
+    return closest_approach(r0, r1)[1] < d2
