@@ -5,6 +5,9 @@
 # STUCK, is what the checker decides). Each robot starts in a room pocket and ends in
 # the opposite room's other pocket. Cells are (x, y), y up (image row 3 is y = 3).
 # tolerance 0: with 2 cells a robot would stop, DONE, in the corridor mouth.
+# Outcome: both wait from 2290 ms, recover together and back off; the lane they were
+# blocked in is the corridor itself, so no detour exists and both end STUCK, for
+# every back-off choice (small-corridor-yield.yaml shows one robot getting through).
 
 name: corridor-headon
 map: ../maps/corridor.yaml

@@ -2,8 +2,11 @@
 # row 8; robot "col" comes down the single lane right of the pillar (col 9) and turns
 # south-west into cell pixel (8, 8) while "row" drives into it from the west (both
 # about 2.5-3.4 s in). A side/diagonal approach is outside the short east lane, so
-# with stop_zone 0.1 m it is the scan timing that decides whether they collide:
-# this exercises the crossing/merge kind of no_collision.
+# with stop_zone 0.1 m it is the timing that decides whether they collide: with
+# phase 0 and no jitter (this file) "col" reaches (9,4) at 2550 ms with "row" in
+# its lane, waits, and nobody collides (free phases alone do not change that);
+# small-merge-any.yaml adds phase "any" and 50 ms jitter, and some of its runs
+# collide in (8,3): this exercises the crossing/merge kind of no_collision.
 
 name: merge-2
 map: ../maps/small12.yaml

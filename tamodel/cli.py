@@ -251,12 +251,10 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_simulate)
 
-    for extra in _extra_commands:
-        extra(sub)
+    from tamodel.verify_cli import add_commands
+
+    add_commands(sub)
     return p
-
-
-_extra_commands: list[Callable[[Any], None]] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:

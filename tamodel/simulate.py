@@ -236,7 +236,9 @@ class Interpreter:
         for k, summary in enumerate(summaries):
             loc = cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
             summary.final_mode = CONTROLLER_MODE[loc]
-        if end != "violation" and not all(x.final_mode == "DONE" for x in summaries):
+        stuck = any(x.final_mode == "STUCK" for x in summaries)
+        if (end != "violation" or stuck) and not all(x.final_mode == "DONE" for x in summaries):
+            # a STUCK robot never becomes DONE, so all_reach is decided even if the run stopped
             missing = tuple(x.id for x in summaries if x.final_mode != "DONE")
             note([Violation("all_reach", min(s.time, horizon), missing,
                             f"not DONE by {horizon} ms: {', '.join(missing)}")])

@@ -300,7 +300,7 @@ def build_system(sc: Scenario) -> RobotSystem:
     )
 
     templates = (
-        _mover(),
+        _mover(_scan_first(sc)),
         _scanner(sc, n, phase_any),
         _controller(sc, n, lane_reach, lane_size, bmax, jitter),
     )
@@ -342,8 +342,11 @@ def _start_heading(r: RobotSpec, cells: tuple[Cell, ...]) -> int:
 
 
 # -- templates ---------------------------------------------------------------------
-def _mover() -> Template:
+def _mover(scan_first: bool) -> Template:
+    """In scan_first mode the arrival clears `scanned`, so the scan at the arrival instant
+    (which fires after the arrival and sees it) is the one the next decision waits for."""
     mc = ck("mc")
+    arrive_clear = (setv("scanned", 0),) if scan_first else ()
     half = (v("tcross") + 1) // 2
     return Template(
         MOVER,
@@ -362,7 +365,8 @@ def _mover() -> Template:
             Edge("Crossing", "Crossing2", mc.eq(half),
                  (setv("px", v("tx")), setv("py", v("ty"))), (), "half"),
             Edge("Crossing2", "Idle", mc.eq(v("tcross")),
-                 (setv("fx", v("tx")), setv("fy", v("ty")), setv("arrived", 1)), (), "arrive"),
+                 (setv("fx", v("tx")), setv("fy", v("ty")), setv("arrived", 1)) + arrive_clear, (),
+                 "arrive"),
         ),
         priority=3,
         comment="turn in place, then cross to the next cell; perceived cell switches at half",
@@ -456,7 +460,9 @@ def _controller(
     scanned = v("scanned").eq(1)
     clear_scan = (setv("scanned", 0),)
     ready_trigger = scanned if _scan_first(sc) else TRUE
-    ready_clear = clear_scan if _scan_first(sc) else ()
+    # every decision consumes the record it read, so a later Waiting re-decides only at
+    # the next scan; entering Ready after a replan waits for a fresh scan in scan_first mode
+    ready_clear = clear_scan
     enter_ready = clear_scan if _scan_first(sc) else ()
     # any other robot recorded in the cell behind (route index idx-1)
     behind_x, behind_y = Table("RX", k - 1), Table("RY", k - 1)
@@ -471,7 +477,7 @@ def _controller(
     edges = (
         decide("Init", scanned, clear_scan)
         + [Edge("Moving", "Ready", v("arrived").eq(1),
-                (setv("arrived", 0), setv("idx", v("idx") + 1)) + enter_ready, (), "advance")]
+                (setv("arrived", 0), setv("idx", v("idx") + 1)), (), "advance")]
         + decide("Ready", ready_trigger, ready_clear)
         + [
             Edge("Waiting", "Moving", And(scanned, neg(blocked)), clear_scan + forward, jit_sel,

@@ -38,52 +38,9 @@ from tamodel.engines.symbolic import (
     settle,
     zb,
 )
-from tamodel.simulate import Interpreter, ListChooser, ReplayError, Run
+from tamodel.engines.results import BmcResult, PropertyVerdict, replay_counterexample
 from tamodel.system import RobotSystem
 from tamodel.trace import Choice
-
-BMC_PROPERTIES = ("no_collision", "in_free_space", "no_stuck", "all_reach", "no_livelock")
-
-
-class EngineError(Exception):
-    """The engine disagrees with the interpreter: a bug in tamodel, never bad input."""
-
-
-@dataclass
-class PropertyVerdict:
-    name: str
-    verdict: str  # holds | violated | unknown
-    depth: int | None = None
-    scope: str = ""  # "horizon" (proof for the horizon) | "depth" (no cex up to depth)
-    time_ms: int | None = None
-    detail: str = ""
-    robots: tuple[str, ...] = ()
-    run: Run | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"verdict": self.verdict, "depth": self.depth}
-        if self.scope:
-            out["scope"] = self.scope
-        if self.time_ms is not None:
-            out["time_ms"] = self.time_ms
-        if self.detail:
-            out["detail"] = self.detail
-        if self.robots:
-            out["robots"] = list(self.robots)
-        return out
-
-
-@dataclass
-class BmcResult:
-    properties: dict[str, PropertyVerdict]
-    depth: int
-    horizon: int
-    covered: bool  # every run explored up to the horizon
-    solver_calls: int = 0
-    solver_s: float = 0.0
-    elapsed_s: float = 0.0
-    stopped: str = ""  # "", "timeout", "interrupted", "depth"
-    stats: dict[str, Any] = field(default_factory=dict)
 
 
 class Bmc:
@@ -256,9 +213,9 @@ class Bmc:
                                                  detail=f"no counterexample up to depth {k}")
         elapsed = time.monotonic() - t_start
         ordered = {p: verdicts[p] for p in self.props}
-        return BmcResult(ordered, k, self.horizon, covered, self.calls, self.solver_s, elapsed,
-                         stopped, {"constraints": len(self.sn.constraints),
-                                   "choice_vars": len(self.selects)})
+        return BmcResult(ordered, k, self.horizon, covered, "z3", self.calls, self.solver_s,
+                         elapsed, stopped, {"constraints": len(self.sn.constraints),
+                                            "choice_vars": len(self.selects)})
 
     def _counterexample(self, name: str, k: int) -> PropertyVerdict:
         """Read the choices off the model, re-run them, and check the re-run agrees."""
@@ -276,18 +233,7 @@ class Bmc:
                     values[nm] = val if isinstance(val, int) else model.eval(
                         val, model_completion=True).as_long()
                 choices.append(Choice(int(when), rec.process, rec.label, values))
-        interp = Interpreter(self.system)
-        try:
-            run = interp.run(ListChooser(choices, strict=True), self.horizon, engine="bmc",
-                             stop_on={name})
-        except ReplayError as e:
-            raise EngineError(f"{name}: the counterexample does not replay: {e}") from None
-        hits = [v for v in run.violations if v.property == name]
-        if not hits:
-            raise EngineError(f"{name}: BMC found a violation at depth {k} that the "
-                              "interpreter does not reproduce")
-        v = hits[0]
-        return PropertyVerdict(name, "violated", k, "", v.time_ms, v.detail, v.robots, run)
+        return replay_counterexample(self.system, name, k, choices, self.horizon, "bmc-z3")
 
 
 def bmc(system: RobotSystem, properties: Sequence[str], max_depth: int | None = None,

@@ -99,7 +99,7 @@ def settle(x: Val) -> Val:
     return y
 
 
-def ite(c: Val, a: Val, b: Val) -> Val:
+def ite(c: Val, a: Val, b: Val) -> Val:  # noqa: D103
     cb = as_bool(c)
     if isinstance(cb, int):
         return a if cb else b
@@ -136,7 +136,49 @@ def lnot(a: Val) -> Val:
     return (0 if x else 1) if isinstance(x, int) else z3.Not(x)
 
 
+MAX_LEAVES = 16
+
+
+def _leaves(x: z3.ExprRef, limit: int = MAX_LEAVES) -> int:
+    """Number of constant leaves of an ITE tree of integer constants (0 if it is not one)."""
+    if z3.is_int_value(x):
+        return 1
+    if z3.is_app_of(x, z3.Z3_OP_ITE):
+        a = _leaves(x.arg(1), limit)
+        b = _leaves(x.arg(2), limit) if a else 0
+        return a + b if a and b and a + b <= limit else 0
+    return 0
+
+
+def _int_of(x: z3.ExprRef) -> Val:
+    return int(x.as_long()) if z3.is_int_value(x) else x
+
+
+def _distribute(fn: Callable[[Val, Val], Val], a: Val, b: Val) -> Val | None:
+    """fn over an ITE tree of constants, branch by branch (a symbolic union of values).
+
+    Keeping values as small case splits over choice conditions, instead of opaque
+    arithmetic terms, lets table lookups and comparisons fold to constants per branch.
+    """
+    for first in (True, False):
+        x = a if first else b
+        if isinstance(x, int) or not _leaves(x):
+            continue
+        if not z3.is_app_of(x, z3.Z3_OP_ITE):
+            continue
+        c, t, e = x.arg(0), _int_of(x.arg(1)), _int_of(x.arg(2))
+        if first:
+            return ite(c, fn(t, b), fn(e, b))
+        return ite(c, fn(a, t), fn(a, e))
+    return None
+
+
 def arith(op: str, a: Val, b: Val) -> Val:
+    if not (isinstance(a, int) and isinstance(b, int)):
+        if (isinstance(a, int) or _leaves(a)) and (isinstance(b, int) or _leaves(b)):
+            d = _distribute(lambda x, y: arith(op, x, y), a, b)
+            if d is not None:
+                return d
     if isinstance(a, int) and isinstance(b, int):
         if op == "+":
             return a + b
@@ -164,6 +206,11 @@ def arith(op: str, a: Val, b: Val) -> Val:
 
 
 def compare(op: str, a: Val, b: Val) -> Val:
+    if not (isinstance(a, int) and isinstance(b, int)):
+        if (isinstance(a, int) or _leaves(a)) and (isinstance(b, int) or _leaves(b)):
+            d = _distribute(lambda x, y: compare(op, x, y), a, b)
+            if d is not None:
+                return d
     if isinstance(a, int) and isinstance(b, int):
         return int(
             {"==": a == b, "!=": a != b, "<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b}[op]
@@ -270,12 +317,20 @@ class SymbolicNetwork:
             if 0 <= index < len(values):
                 return values[index]
             return 0  # only ever read under a false guard (short-circuit in the interpreter)
+        if _leaves(index):
+            return self._table_cases(name, index)
         fn = self.table_fns.get(name)
         if fn is None:
             fn = z3.Function(f"T_{name}", z3.IntSort(), z3.IntSort())
             self.table_fns[name] = fn
             self.constraints.extend(fn(j) == x for j, x in enumerate(values))
         return fn(index)
+
+    def _table_cases(self, name: str, index: z3.ExprRef) -> Val:
+        if z3.is_int_value(index):
+            return self.table(name, int(index.as_long()))
+        return ite(index.arg(0), self._table_cases(name, index.arg(1)),
+                   self._table_cases(name, index.arg(2)))
 
     def slot(self, e: Var | Clock, s: SymState, sels: dict[str, Val]) -> tuple[str, int | Val]:
         """('v'|'c', slot index or symbolic index term)."""

@@ -1,0 +1,110 @@
+"""Choosing engines for `tamodel bmc` and `tamodel prove` (a small portfolio).
+
+* explicit — exhaustive enumeration of the choice tree; exact, and the fastest
+  where choices are few. It decides deterministic scenarios and small ones.
+* z3 — the symbolic unrolling (tamodel.engines.bmc); choices become solver
+  variables instead of branches.
+* search — seeded random runs of the interpreter: it can only find violations, never
+  prove; every violation it finds is a real run of the model (replayed like any
+  other counterexample). It is the falsification pass for choice trees far too wide
+  to enumerate (5 robots with "any" scan phase and +-50 ms jitter).
+
+`auto` runs explicit when the choice tree is small enough to finish, else search and
+then z3 on what is still open; every verdict names the engine that gave it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+
+from tamodel.engines.bmc import Bmc
+from tamodel.engines.explicit import Explorer
+from tamodel.engines.results import BmcResult, PropertyVerdict, replay_counterexample
+from tamodel.simulate import Interpreter, RandomChooser
+from tamodel.system import RobotSystem
+
+ENGINES = ("auto", "explicit", "z3", "search")
+EXPLICIT_BRANCHING_LIMIT = 1e5
+
+
+def initial_branching(system: RobotSystem) -> float:
+    """A rough size of the choice tree: phase vectors times jitter per move."""
+    sc = system.scenario
+    size = 1.0
+    if sc.laser.phase is None:
+        size *= ((sc.laser.rate - 1) // sc.laser.phase_step + 1) ** system.n
+    if sc.timing.jitter:
+        size *= (2 * sc.timing.jitter + 1) ** min(10, system.n * 2)
+    return size
+
+
+def random_search(system: RobotSystem, properties: Sequence[str], horizon: int,
+                  budget_s: float, progress: Callable[[str], None]) -> BmcResult:
+    t0 = time.monotonic()
+    interp = Interpreter(system)
+    found: dict[str, PropertyVerdict] = {}
+    seed = 0
+    while time.monotonic() - t0 < budget_s and len(found) < len(properties):
+        run = interp.run(RandomChooser(seed), horizon, record_steps=False,
+                         stop_on=[p for p in properties if p not in found])
+        for v in run.violations:
+            if v.property in properties and v.property not in found:
+                verdict = replay_counterexample(system, v.property, len(run.trace.choices),
+                                                run.trace.choices, horizon, "search")
+                verdict.detail += f" (random search, seed {seed})"
+                found[v.property] = verdict
+                progress(f"search: {v.property} violated in the run of seed {seed}")
+        seed += 1
+    open_props = {p: PropertyVerdict(p, "unknown", None, "",
+                                     detail=f"no violation in {seed} random runs")
+                  for p in properties if p not in found}
+    verdicts = {**open_props, **found}
+    return BmcResult({p: verdicts[p] for p in properties}, 0, horizon, False, "search",
+                     elapsed_s=time.monotonic() - t0, stats={"runs": seed})
+
+
+def check(system: RobotSystem, properties: Sequence[str], engine: str = "auto",
+          timeout: float = 120.0, depth: int | None = None, horizon: int | None = None,
+          progress: Callable[[str], None] | None = None) -> BmcResult:
+    """Bounded check of `properties` up to the horizon with the chosen engine(s)."""
+    say = progress or (lambda _m: None)
+    horizon = system.horizon if horizon is None else horizon
+    t0 = time.monotonic()
+    if engine == "explicit" or (engine == "auto"
+                                and initial_branching(system) <= EXPLICIT_BRANCHING_LIMIT
+                                and depth is None):
+        say(f"explicit exploration of every choice up to {horizon} ms")
+        return Explorer(system, properties, horizon, progress=say).run(timeout)
+    if engine == "z3":
+        say(f"z3 BMC up to {horizon} ms")
+        return Bmc(system, properties, horizon, say).run(depth, timeout)
+    if engine == "search":
+        return random_search(system, properties, horizon, timeout, say)
+    say("choice tree too wide to enumerate: random search first, then z3 BMC")
+    found = random_search(system, properties, horizon, timeout * 0.4, say)
+    decided = {p: v for p, v in found.properties.items() if v.verdict == "violated"}
+    rest = [p for p in properties if p not in decided]
+    result = found
+    if rest:
+        left = max(1.0, timeout - (time.monotonic() - t0))
+        result = Bmc(system, rest, horizon, say).run(depth, left)
+        result.engine = "search+z3"
+        result.stats["search_runs"] = found.stats.get("runs")
+    merged = {p: decided.get(p) or result.properties[p] for p in properties}
+    result.properties = merged
+    result.elapsed_s = time.monotonic() - t0
+    return result
+
+
+def prove(system: RobotSystem, properties: Sequence[str], timeout: float = 300.0,
+          progress: Callable[[str], None] | None = None) -> BmcResult:
+    """Unbounded proof by exhaustive exploration of the finite (clock-capped) state space."""
+    say = progress or (lambda _m: None)
+    if initial_branching(system) > EXPLICIT_BRANCHING_LIMIT:
+        say(f"warning: about {initial_branching(system):.2g} choice combinations; "
+            "the proof will likely run out of time")
+    return Explorer(system, properties, None, unbounded=True, progress=say).run(timeout)
+
+
+__all__ = ["ENGINES", "check", "initial_branching", "prove"]

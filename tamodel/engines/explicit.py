@@ -1,0 +1,184 @@
+"""Exhaustive exploration of the choice tree, state by state (explicit-state checking).
+
+Where the model's choices are few (back-off lengths, a coarse phase grid, small
+jitter), enumerating them is both exact and faster than a symbolic encoding: each
+branch runs at interpreter speed and identical states are merged. The explorer
+fires events exactly as the interpreter does (`tamodel.model.compiled`), branching
+wherever an edge has several select bindings.
+
+Bounded mode stops every run at the horizon: when the tree is exhausted, every
+property that held is proved for the horizon. Unbounded mode (`tamodel prove`)
+forgets absolute time and caps clocks above the largest constant they are
+compared with (standard clock extrapolation, exact here because no guard or
+invariant tells those values apart), so the state space is finite and an exhausted
+search is a proof for all time.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from tamodel.engines.results import BmcResult, PropertyVerdict, replay_counterexample
+from tamodel.model.compiled import CompiledNetwork, ModelError, State
+from tamodel.properties import PropertyChecker, Violation
+from tamodel.simulate import MAX_EVENTS_PER_INSTANT
+from tamodel.system import RobotSystem
+from tamodel.trace import Choice
+
+
+@dataclass(frozen=True)
+class _Path:
+    """Choices from the root, as a linked list (shared between branches)."""
+
+    choice: Choice
+    parent: _Path | None
+
+    def choices(self) -> list[Choice]:
+        out: list[Choice] = []
+        node: _Path | None = self
+        while node is not None:
+            out.append(node.choice)
+            node = node.parent
+        return out[::-1]
+
+
+class Explorer:
+    def __init__(self, system: RobotSystem, properties: Sequence[str],
+                 horizon: int | None = None, unbounded: bool = False,
+                 progress: Callable[[str], None] | None = None) -> None:
+        self.system = system
+        self.props = list(properties)
+        self.unbounded = unbounded
+        self.horizon = system.horizon if horizon is None else horizon
+        self.cn = CompiledNetwork(system.network)
+        self.checker = PropertyChecker(system, self.cn)
+        self.progress = progress or (lambda _msg: None)
+        self.now = self.cn.clock_slot["now"][0]
+        self.cap = self._clock_cap()
+        self.names = [p.name for p in system.network.processes]
+
+    def _clock_cap(self) -> int:
+        """A bound above every constant a clock is compared with (crossing, turn, period)."""
+        net = self.system.network
+        largest = max(max(t.values) for t in (net.table("CROSS"), net.table("TURN")))
+        return max(largest + self.system.scenario.timing.jitter,
+                   self.system.scenario.laser.rate) + 1
+
+    def key(self, s: State) -> tuple[object, ...]:
+        if not self.unbounded:
+            return (tuple(s.v), tuple(s.c), tuple(s.loc), s.time)
+        clocks = tuple(0 if j == self.now else min(x, self.cap) for j, x in enumerate(s.c))
+        return (tuple(s.v), clocks, tuple(s.loc))
+
+    def instant(self, s: State, path: _Path | None) -> list[tuple[State, _Path | None]]:
+        """Every way the events due now can fire (a branch per select binding)."""
+        cn = self.cn
+        work = [(s, path)]
+        out = []
+        while work:
+            st, p = work.pop()
+            for _ in range(MAX_EVENTS_PER_INSTANT):
+                nxt = cn.next_process(st)
+                if nxt is None:
+                    out.append((st, p))
+                    break
+                k, options = nxt
+                if len(options) == 1:
+                    st = cn.fire(st, *options[0])
+                    continue
+                for ce, values in options[1:]:
+                    c = Choice(st.time, self.names[k], ce.edge.label,
+                               dict(zip(ce.select_names, values, strict=True)))
+                    work.append((cn.fire(st, ce, values), _Path(c, p)))
+                ce, values = options[0]
+                p = _Path(Choice(st.time, self.names[k], ce.edge.label,
+                                 dict(zip(ce.select_names, values, strict=True))), p)
+                st = cn.fire(st, ce, values)
+            else:
+                raise ModelError(f"more than {MAX_EVENTS_PER_INSTANT} events at {st.time} ms")
+        return out
+
+    def violations(self, s: State, delay: int | None) -> list[Violation]:
+        found = [v for v in self.checker.state_violations(s) if v.property in self.props]
+        if "no_collision" in self.props:
+            hit = self.checker.collision(s, delay or 0)
+            if hit:
+                found.append(hit)
+        if "all_reach" in self.props and not self.unbounded:
+            ends_after = delay is None or s.time + delay > self.horizon
+            if s.time <= self.horizon and ends_after and not self.checker.all_done(
+                    s.v, s.c, s.loc):
+                found.append(Violation("all_reach", self.horizon, (), "not every robot DONE"))
+        if "all_reach" in self.props and self.unbounded and delay is None and not \
+                self.checker.all_done(s.v, s.c, s.loc):
+            found.append(Violation("all_reach", s.time, (), "a run ends with a robot not DONE"))
+        return found
+
+    def run(self, timeout: float | None = None, max_states: int | None = None) -> BmcResult:
+        t0 = time.monotonic()
+        deadline = t0 + timeout if timeout else None
+        open_props = list(self.props)
+        verdicts: dict[str, PropertyVerdict] = {}
+        seen: set[tuple[object, ...]] = set()
+        stack: list[tuple[State, _Path | None, int]] = [(self.cn.initial(), None, 0)]
+        depth = 0
+        stopped = ""
+        last = t0
+        try:
+            while stack and open_props:
+                s, path, k = stack.pop()
+                depth = max(depth, k)
+                for end, p in self.instant(s, path):
+                    d = self.cn.max_delay(end)
+                    if not self.unbounded and d is not None and end.time + d > self.horizon:
+                        d_check: int | None = self.horizon - end.time
+                    else:
+                        d_check = d
+                    for v in self.violations(end, d_check if d is not None else None):
+                        if v.property in open_props:
+                            choices = p.choices() if p else []
+                            verdicts[v.property] = replay_counterexample(
+                                self.system, v.property, k, choices,
+                                self.horizon if not self.unbounded else max(
+                                    self.horizon, end.time + (d or 0) + 1),
+                                "explicit")
+                            open_props.remove(v.property)
+                    if d is None or (not self.unbounded and end.time + d > self.horizon):
+                        continue
+                    nxt = self.cn.delay(end, d)
+                    key = self.key(nxt)
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    stack.append((nxt, p, k + 1))
+                now = time.monotonic()
+                if now - last > 2.0:
+                    last = now
+                    self.progress(f"{len(seen)} states, depth {depth}, {len(stack)} open, "
+                                  f"{now - t0:.1f} s")
+                if deadline is not None and now > deadline:
+                    stopped = "timeout"
+                    break
+                if max_states is not None and len(seen) > max_states:
+                    stopped = "state limit"
+                    break
+        except KeyboardInterrupt:
+            stopped = "interrupted"
+        covered = not stack and not stopped
+        for name in open_props:
+            if covered:
+                scope = "forever" if self.unbounded else "horizon"
+                what = ("proved: every reachable state explored" if self.unbounded else
+                        f"proved for the horizon {self.horizon} ms (every run explored)")
+                verdicts[name] = PropertyVerdict(name, "proved" if self.unbounded else "holds",
+                                                 depth, scope,
+                                                 detail=f"{what}, {len(seen)} states")
+            else:
+                verdicts[name] = PropertyVerdict(name, "unknown", depth, "depth",
+                                                 detail=f"{stopped or 'stopped'} after "
+                                                 f"{len(seen)} states, depth {depth}")
+        return BmcResult({p: verdicts[p] for p in self.props}, depth, self.horizon, covered,
+                         "explicit", 0, 0.0, time.monotonic() - t0, stopped,
+                         {"states": len(seen)})

@@ -1,0 +1,73 @@
+"""What every engine answers: verdicts per property, and replayed counterexamples."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from tamodel.simulate import Interpreter, ListChooser, ReplayError, Run
+from tamodel.system import RobotSystem
+from tamodel.trace import Choice
+
+class EngineError(Exception):
+    """The engine disagrees with the interpreter: a bug in tamodel, never bad input."""
+
+
+@dataclass
+class PropertyVerdict:
+    name: str
+    verdict: str  # holds | violated | unknown
+    depth: int | None = None
+    scope: str = ""  # "horizon" (proof for the horizon) | "depth" (no cex up to depth)
+    time_ms: int | None = None
+    detail: str = ""
+    robots: tuple[str, ...] = ()
+    run: Run | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"verdict": self.verdict, "depth": self.depth}
+        if self.scope:
+            out["scope"] = self.scope
+        if self.time_ms is not None:
+            out["time_ms"] = self.time_ms
+        if self.detail:
+            out["detail"] = self.detail
+        if self.robots:
+            out["robots"] = list(self.robots)
+        return out
+
+
+@dataclass
+class BmcResult:
+    properties: dict[str, PropertyVerdict]
+    depth: int
+    horizon: int
+    covered: bool  # every run explored up to the horizon
+    engine: str
+    solver_calls: int = 0
+    solver_s: float = 0.0
+    elapsed_s: float = 0.0
+    stopped: str = ""  # "", "timeout", "interrupted", "depth"
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+
+def replay_counterexample(system: RobotSystem, name: str, depth: int, choices: Sequence[Choice],
+                          horizon: int, engine: str) -> PropertyVerdict:
+    """Re-run an engine's choices in the interpreter; the re-run must show the violation.
+
+    The re-run's trace is the counterexample users get, so every counterexample
+    replays by construction; a disagreement is an EngineError (a tamodel bug).
+    """
+    try:
+        run = Interpreter(system).run(ListChooser(choices, strict=True), horizon, engine=engine,
+                                      stop_on={name})
+    except ReplayError as e:
+        raise EngineError(f"{name}: the counterexample does not replay: {e}") from None
+    hits = [v for v in run.violations if v.property == name]
+    if not hits:
+        raise EngineError(f"{name}: {engine} found a violation at depth {depth} that the "
+                          "interpreter does not reproduce")
+    v = hits[0]
+    return PropertyVerdict(name, "violated", depth, "", v.time_ms, v.detail, v.robots, run)

@@ -1,0 +1,169 @@
+"""`tamodel bmc` and `tamodel prove`: run the engines, write traces and pictures, report.
+
+Kept apart from cli.py so the parser stays a table of commands and this file holds
+what a verification run prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from tamodel.engines.dispatch import ENGINES, check, prove
+from tamodel.engines.results import BmcResult, EngineError
+from tamodel.errors import InputError
+from tamodel.scenario import PROPERTIES
+
+
+def _setup(args: argparse.Namespace) -> tuple[Any, list[str]]:
+    from tamodel.cli import progress
+    from tamodel.scenario_loader import load_scenario
+    from tamodel.system import build_system
+
+    sc = load_scenario(Path(args.scenario))
+    props = list(args.property or sc.check.properties)
+    for p in props:
+        if p not in PROPERTIES:
+            raise InputError(None, "--property", "unknown property",
+                             expected=" | ".join(PROPERTIES), found=p)
+    progress("building route trees and the model network")
+    return build_system(sc), props
+
+
+def _write_outputs(args: argparse.Namespace, system: Any, result: BmcResult) -> dict[str, str]:
+    """Trace files for every counterexample; pictures of the first (collisions first)."""
+    out_dir = Path(args.out)
+    traces: dict[str, str] = {}
+    runs = [(n, v) for n, v in result.properties.items() if v.run is not None]
+    for name, verdict in runs:
+        assert verdict.run is not None
+        verdict.run.trace.properties = {n: v.to_json() for n, v in result.properties.items()}
+        path = out_dir / f"{system.scenario.name}.{name}.trace.json"
+        verdict.run.trace.write(path)
+        traces[name] = str(path)
+    runs.sort(key=lambda nv: nv[0] != "no_collision")
+    if runs and (args.png or args.gif):
+        from tamodel.trace_pictures import run_gif, run_png
+
+        trace = runs[0][1].run.trace  # type: ignore[union-attr]
+        if args.png:
+            run_png(system, trace, Path(args.png))
+        if args.gif:
+            run_gif(system, trace, Path(args.gif))
+    return traces
+
+
+def _report(args: argparse.Namespace, system: Any, result: BmcResult, what: str) -> int:
+    from tamodel.cli import EXIT_OK, EXIT_UNKNOWN, EXIT_VIOLATED, emit
+
+    traces = _write_outputs(args, system, result)
+    props: dict[str, Any] = {}
+    for name, v in result.properties.items():
+        entry = v.to_json()
+        if name in traces:
+            entry["trace"] = traces[name]
+        props[name] = entry
+    robots: list[dict[str, Any]] = []
+    first = next((v.run for v in result.properties.values() if v.run is not None), None)
+    if first is not None:
+        robots = [r.to_json() for r in first.robots]
+    data = {
+        "properties": props,
+        "robots": robots,
+        "engine": result.engine,
+        "depth": result.depth,
+        "horizon_ms": result.horizon,
+        "covered": result.covered,
+        "elapsed_s": round(result.elapsed_s, 3),
+        "solver_calls": result.solver_calls,
+        "solver_s": round(result.solver_s, 3),
+        "stopped": result.stopped or None,
+        "stats": result.stats,
+    }
+
+    def text() -> str:
+        lines = [f"{what} {system.scenario.name}: engine {result.engine}, depth {result.depth}, "
+                 f"horizon {result.horizon} ms, {result.elapsed_s:.2f} s "
+                 f"({result.solver_calls} solver calls, {result.solver_s:.2f} s in the solver)"]
+        for name, v in result.properties.items():
+            line = f"  {name:<14} {v.verdict.upper():<9}"
+            if v.verdict == "violated":
+                line += f" at {v.time_ms} ms (depth {v.depth}): {v.detail}"
+                if name in traces:
+                    line += f"\n  {'':<14} trace {traces[name]}"
+            else:
+                line += f" {v.detail}"
+            lines.append(line)
+        for v in result.properties.values():
+            if v.verdict == "violated" and v.run is not None:
+                for viol in v.run.trace.violations:
+                    if viol["property"] == v.name and v.name == "no_collision":
+                        lines.append(f"  collision: {' & '.join(viol['robots'])}, "
+                                     f"{viol.get('kind')}, from cells "
+                                     + ", ".join(f"({c[0]},{c[1]})" for c in viol["cells"])
+                                     + f", centres {viol.get('distance_m')} m apart at "
+                                     f"{viol.get('exact_time_ms')} ms")
+        if result.stopped:
+            lines.append(f"  stopped: {result.stopped}")
+        return "\n".join(lines)
+
+    emit(args, data, text)
+    verdicts = [v.verdict for v in result.properties.values()]
+    if "violated" in verdicts:
+        return EXIT_VIOLATED
+    if "unknown" in verdicts:
+        return EXIT_UNKNOWN
+    return EXIT_OK
+
+
+def cmd_bmc(args: argparse.Namespace) -> int:
+    from tamodel.cli import progress
+
+    system, props = _setup(args)
+    try:
+        result = check(system, props, args.engine, args.timeout, args.depth, args.horizon,
+                       progress)
+    except EngineError as e:
+        # a disagreement between engine and interpreter is a tamodel bug: say so, exit 3
+        print(f"tamodel: internal engine error (please report): {e}", file=sys.stderr)
+        return 3
+    return _report(args, system, result, "bmc")
+
+
+def cmd_prove(args: argparse.Namespace) -> int:
+    from tamodel.cli import progress
+
+    system, props = _setup(args)
+    props = [p for p in props if p in ("no_collision", "no_stuck", "in_free_space")] or [
+        "no_collision", "no_stuck"]
+    result = prove(system, props, args.timeout, progress)
+    return _report(args, system, result, "prove")
+
+
+def add_commands(sub: Any) -> None:
+    b = sub.add_parser("bmc", help="bounded model checking of the scenario's properties")
+    b.add_argument("scenario")
+    b.add_argument("--depth", type=int, default=None,
+                   help="steps (instants) to unroll; default: up to the horizon")
+    b.add_argument("--property", action="append", choices=PROPERTIES,
+                   help="check this property (repeatable; default: the scenario's)")
+    b.add_argument("--engine", choices=ENGINES, default="auto")
+    b.add_argument("--timeout", type=float, default=120.0, help="seconds (default 120)")
+    b.add_argument("--horizon", type=int, default=None, help="ms (default: the scenario's)")
+    b.add_argument("--out", default="tamodel-out", help="directory for counterexample traces")
+    b.add_argument("--png", help="picture of the first counterexample")
+    b.add_argument("--gif", help="animation of the first counterexample")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=cmd_bmc)
+
+    p = sub.add_parser("prove", help="unbounded proof of no_collision / no_stuck")
+    p.add_argument("scenario")
+    p.add_argument("--property", action="append", choices=PROPERTIES)
+    p.add_argument("--timeout", type=float, default=300.0)
+    p.add_argument("--out", default="tamodel-out")
+    p.add_argument("--png")
+    p.add_argument("--gif")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_prove)
