@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from tamodel.errors import InputError
+from tamodel.scenario import Scenario
 
 EXIT_OK, EXIT_VIOLATED, EXIT_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
 
@@ -26,16 +28,75 @@ def progress(msg: str) -> None:
 
 
 def emit(args: argparse.Namespace, data: dict[str, Any], text: Callable[[], str]) -> None:
-    if getattr(args, "json", False):
-        print(json.dumps(data, indent=2))
-    else:
-        print(text())
+    """Print the result; a reader that went away (`| head`) must not change the exit code."""
+    out = json.dumps(data, indent=2) if getattr(args, "json", False) else text()
+    try:
+        print(out, flush=True)
+    except BrokenPipeError:
+        # later flushes (at interpreter exit) would raise again: point stdout at devnull
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
+def positive_float(text: str) -> float:
+    """argparse type for seconds: a timeout of 0 or less is a usage error, not 'no limit'."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0:  # also rejects nan
+        raise argparse.ArgumentTypeError(f"must be > 0, found {text}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type for depths and horizons (steps, ms): at least 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, found {value}")
+    return value
+
+
+def check_outputs(args: argparse.Namespace, files: Sequence[str] = ("png", "gif", "trace"),
+                  directory: str | None = None) -> None:
+    """Refuse unusable output paths before any work, so a failure writes nothing at all.
+
+    Checked up front because the outputs are written one after another: a picture that
+    cannot be written after the trace was would leave half the results behind.
+    """
+    for name in files:
+        value = getattr(args, name, None)
+        if value and Path(value).is_dir():
+            raise InputError(value, f"--{name}", "is a directory", expected="a file path")
+    value = getattr(args, directory, None) if directory else None
+    if value and Path(value).exists() and not Path(value).is_dir():
+        raise InputError(value, f"--{directory}", "exists and is not a directory",
+                         expected="a directory for the trace files")
+
+
+def load_checked_scenario(path: Path) -> Scenario:
+    """Load a scenario and stop at the first blocked or unreachable start/goal.
+
+    Without this, model building fails later with a message that names neither the
+    file nor the robots[i] key; `tamodel check` reports the same errors.
+    """
+    from tamodel.checks import check_endpoints
+    from tamodel.scenario_loader import load_scenario
+
+    sc = load_scenario(path)
+    errors, _ = check_endpoints(sc)
+    if errors:
+        raise errors[0]
+    return sc
 
 
 # -- map --------------------------------------------------------------------------
 def cmd_map(args: argparse.Namespace) -> int:
     from tamodel.gridmap import load_map, map_summary
 
+    check_outputs(args, ("png",))
     m = load_map(Path(args.file), args.resolution)
     data = map_summary(m)
     if args.png:
@@ -102,14 +163,13 @@ def cmd_check(args: argparse.Namespace) -> int:
         if report.horizon is not None:
             lines.append(f"  horizon {report.horizon} ms")
         lines += [f"warning: {w}" for w in report.warnings]
-        lines += [f"error: {e.message()}" for e in report.errors]
         if not report.errors:
             lines.append("ok")
         return "\n".join(lines)
 
     emit(args, report.to_json(), text)
-    if report.errors and not args.json:
-        return EXIT_INPUT
+    for err in report.errors:  # bad input: one line each on stderr, as every command does
+        print(f"tamodel: error: {err.message()}", file=sys.stderr)
     return EXIT_INPUT if report.errors else EXIT_OK
 
 
@@ -126,6 +186,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from tamodel.plan_picture import plan_png
     from tamodel.scenario_loader import load_scenario
 
+    check_outputs(args, ("png",))
     sc = load_scenario(Path(args.scenario))
     errors, routes = check_endpoints(sc)
     if errors:
@@ -141,8 +202,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 # -- simulate ---------------------------------------------------------------------
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from tamodel.run_report import run_text, run_json
-    from tamodel.scenario_loader import load_scenario
+    from tamodel.run_report import run_json, run_text
     from tamodel.simulate import (
         Interpreter,
         ListChooser,
@@ -153,8 +213,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from tamodel.system import build_system
     from tamodel.trace import load_trace
 
+    check_outputs(args)
     scenario_path = Path(args.scenario)
-    sc = load_scenario(scenario_path)
+    sc = load_checked_scenario(scenario_path)
     progress("building the model network")
     system = build_system(sc)
     interp = Interpreter(system)
@@ -192,7 +253,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         mismatch = first_difference(replayed, run.trace)
     trace_path = Path(args.trace) if args.trace else None
     if trace_path:
-        run.trace.write(trace_path)
+        try:
+            run.trace.write(trace_path)
+        except OSError as e:
+            raise InputError(trace_path, "--trace", "cannot write the trace",
+                             found=e.strerror) from None
     if args.png:
         from tamodel.trace_pictures import run_png
 
@@ -244,7 +309,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0, help="seed for the random choices")
     s.add_argument("--choices", help="take the choices from this trace file (no checking)")
     s.add_argument("--replay", help="re-run this trace and check it is reproduced")
-    s.add_argument("--horizon", type=int, default=None, help="ms (default: the scenario's)")
+    s.add_argument("--horizon", type=positive_int, default=None,
+                   help="ms (default: the scenario's)")
     s.add_argument("--trace", help="write the run's trace (JSON) here")
     s.add_argument("--png", help="picture of the run")
     s.add_argument("--gif", help="animation of the run")

@@ -10,6 +10,7 @@ checked at the horizon; no_livelock by a repeated state (a lasso).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
@@ -54,7 +55,10 @@ def closest_approach(r0: Point, r1: Point) -> tuple[Fraction, Fraction]:
     """(u, squared distance) of the point of the segment r0 -> r1 nearest the origin."""
     wx, wy = r1[0] - r0[0], r1[1] - r0[1]
     ww = wx * wx + wy * wy
-    u = Fraction(0) if ww == 0 else min(Fraction(1), max(Fraction(0), -(r0[0] * wx + r0[1] * wy) / ww))
+    if ww == 0:
+        u = Fraction(0)
+    else:
+        u = min(Fraction(1), max(Fraction(0), -(r0[0] * wx + r0[1] * wy) / ww))
     px, py = r0[0] + u * wx, r0[1] + u * wy
     return u, px * px + py * py
 
@@ -68,7 +72,7 @@ def first_entry(r0: Point, r1: Point, d2: Fraction) -> float:
     if c < 0 or a == 0:
         return 0.0
     disc = max(0.0, b * b - 4 * a * c)
-    return max(0.0, min(1.0, (-b - disc**0.5) / (2 * a)))
+    return max(0.0, min(1.0, (-b - math.sqrt(disc)) / (2 * a)))
 
 
 class PropertyChecker:
@@ -150,7 +154,8 @@ class PropertyChecker:
         """head-on, rear-end, side, crossing/merge, or with a stationary robot."""
         va = _sub(self.position(end, a), self.position(s, a))
         vb = _sub(self.position(end, b), self.position(s, b))
-        still_a, still_b = va == (0, 0), vb == (0, 0)
+        still_a = va[0] == 0 and va[1] == 0
+        still_b = vb[0] == 0 and vb[1] == 0
         if still_a or still_b:
             return "with a stationary robot"
         cross = va[0] * vb[1] - va[1] * vb[0]
@@ -173,7 +178,7 @@ def _sub(p: Point, q: Point) -> Point:
 
 def _far(r0: Point, r1: Point, d2: Fraction) -> bool:
     """Cheap float pre-filter: the segment's bounding box is clear of the disc (with slack)."""
-    lim = float(d2) ** 0.5 + 1e-6
+    lim = math.sqrt(float(d2)) + 1e-6
     x0, x1 = sorted((float(r0[0]), float(r1[0])))
     y0, y1 = sorted((float(r0[1]), float(r1[1])))
     return x0 > lim or x1 < -lim or y0 > lim or y1 < -lim

@@ -123,6 +123,7 @@ class Interpreter:
         """Every robot's state as the trace shows it."""
         out = []
         cn = self.cn
+        n = len(self.ids)
         for k, rid in enumerate(self.ids):
             loc = cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
             x, y = self.props.position(s, k)
@@ -141,8 +142,8 @@ class Interpreter:
                 "waits": cn.read(s, "waits", k),
                 "replans": cn.read(s, "replans", k),
                 "record": [
-                    [cn.read(s, "recx", k * len(self.ids) + j), cn.read(s, "recy", k * len(self.ids) + j)]
-                    for j in range(len(self.ids))
+                    [cn.read(s, "recx", k * n + j), cn.read(s, "recy", k * n + j)]
+                    for j in range(n)
                 ],
             })
         return tuple(out)

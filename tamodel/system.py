@@ -182,8 +182,8 @@ def build_system(sc: Scenario) -> RobotSystem:
     dslot: list[int] = []
     detour: list[int] = []
     bmax = max(sc.recovery.backoff_steps)
-    for r in robots:
-        route_base.append(sum(len(trees[q.id].routes) for q in robots[: len(route_base)]))
+    for k in range(len(robots)):
+        route_base.append(sum(len(trees[q.id].routes) for q in robots[:k]))
     for k, r in enumerate(robots):
         tree = trees[r.id]
         for route in tree.routes:
@@ -290,8 +290,10 @@ def build_system(sc: Scenario) -> RobotSystem:
         arr("scanned", 0, 1, 0, "scanner -> controller: a fresh record"),
         arr("finished", 0, 1, 0, "controller is DONE or STUCK (laser off)"),
         arr("phase", 0, sc.laser.rate - 1, phase0, "ms offset of the first scan"),
-        IntVar("recx", -1, hi_x, (-1,) * (n * n), True, "recx[i*N+j]: robot j's cell (x) in i's record, -1 = unseen"),
-        IntVar("recy", -1, hi_y, (-1,) * (n * n), True, "recy[i*N+j]: robot j's cell (y) in i's record"),
+        IntVar("recx", -1, hi_x, (-1,) * (n * n), True,
+               "recx[i*N+j]: robot j's cell (x) in i's record, -1 = unseen"),
+        IntVar("recy", -1, hi_y, (-1,) * (n * n), True,
+               "recy[i*N+j]: robot j's cell (y) in i's record"),
     )
     clocks = (
         ClockDecl("mc", n, True, "mover clock: since the turn or the crossing began"),

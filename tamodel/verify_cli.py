@@ -18,11 +18,11 @@ from tamodel.scenario import PROPERTIES
 
 
 def _setup(args: argparse.Namespace) -> tuple[Any, list[str]]:
-    from tamodel.cli import progress
-    from tamodel.scenario_loader import load_scenario
+    from tamodel.cli import check_outputs, load_checked_scenario, progress
     from tamodel.system import build_system
 
-    sc = load_scenario(Path(args.scenario))
+    check_outputs(args, ("png", "gif"), directory="out")
+    sc = load_checked_scenario(Path(args.scenario))
     props = list(args.property or sc.check.properties)
     for p in props:
         if p not in PROPERTIES:
@@ -41,7 +41,10 @@ def _write_outputs(args: argparse.Namespace, system: Any, result: BmcResult) -> 
         assert verdict.run is not None
         verdict.run.trace.properties = {n: v.to_json() for n, v in result.properties.items()}
         path = out_dir / f"{system.scenario.name}.{name}.trace.json"
-        verdict.run.trace.write(path)
+        try:
+            verdict.run.trace.write(path)
+        except OSError as e:
+            raise InputError(path, "--out", "cannot write the trace", found=e.strerror) from None
         traces[name] = str(path)
     runs.sort(key=lambda nv: nv[0] != "no_collision")
     if runs and (args.png or args.gif):
@@ -143,15 +146,19 @@ def cmd_prove(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any) -> None:
+    from tamodel.cli import positive_float, positive_int
+
     b = sub.add_parser("bmc", help="bounded model checking of the scenario's properties")
     b.add_argument("scenario")
-    b.add_argument("--depth", type=int, default=None,
+    b.add_argument("--depth", type=positive_int, default=None,
                    help="steps (instants) to unroll; default: up to the horizon")
     b.add_argument("--property", action="append", choices=PROPERTIES,
                    help="check this property (repeatable; default: the scenario's)")
     b.add_argument("--engine", choices=ENGINES, default="auto")
-    b.add_argument("--timeout", type=float, default=120.0, help="seconds (default 120)")
-    b.add_argument("--horizon", type=int, default=None, help="ms (default: the scenario's)")
+    b.add_argument("--timeout", type=positive_float, default=120.0,
+                   help="seconds (default 120)")
+    b.add_argument("--horizon", type=positive_int, default=None,
+                   help="ms (default: the scenario's)")
     b.add_argument("--out", default="tamodel-out", help="directory for counterexample traces")
     b.add_argument("--png", help="picture of the first counterexample")
     b.add_argument("--gif", help="animation of the first counterexample")
@@ -161,7 +168,7 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("prove", help="unbounded proof of no_collision / no_stuck")
     p.add_argument("scenario")
     p.add_argument("--property", action="append", choices=PROPERTIES)
-    p.add_argument("--timeout", type=float, default=300.0)
+    p.add_argument("--timeout", type=positive_float, default=300.0)
     p.add_argument("--out", default="tamodel-out")
     p.add_argument("--png")
     p.add_argument("--gif")

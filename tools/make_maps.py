@@ -53,7 +53,7 @@ def border(grid: Grid) -> None:
     grid[:, 0] = grid[:, -1] = True
 
 
-# (rows, cols) inclusive, image frame, from /work/shared/reference/thesis-cases.md
+# (rows, cols) inclusive, image frame, from ../shared/reference/thesis-cases.md
 THESIS50_BLOCKS = (
     ((8, 25), (18, 22)),  # A
     ((26, 26), (19, 21)),  # A (tip)
@@ -135,7 +135,7 @@ MAPS = (
         draw_thesis50,
         (-10.0, -10.0, 0.0),
         "# The 50x50 warehouse map of the 2023 Timed Rebeca study (blocks A-D of\n"
-        "# /work/shared/reference/thesis-cases.md), 213 occupied cells, no border wall.\n",
+        "# ../shared/reference/thesis-cases.md), 213 occupied cells, no border wall.\n",
     ),
     MapSpec(
         "small12",

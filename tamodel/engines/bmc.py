@@ -18,11 +18,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from functools import partial
 
 import z3
 
+from tamodel.engines.results import (
+    BmcResult,
+    EngineError,
+    PropertyVerdict,
+    replay_counterexample,
+)
 from tamodel.engines.symbolic import (
     INF,
     SelectRecord,
@@ -38,9 +43,12 @@ from tamodel.engines.symbolic import (
     settle,
     zb,
 )
-from tamodel.engines.results import BmcResult, PropertyVerdict, replay_counterexample
 from tamodel.system import RobotSystem
 from tamodel.trace import Choice
+
+
+class OutOfTime(Exception):
+    """The deadline passed while building a step (term building has no solver timeout)."""
 
 
 class Bmc:
@@ -100,25 +108,25 @@ class Bmc:
             term: Val = 0
             for a in range(n):
                 for b in range(a + 1, n):
-                    term = lor(term, lambda a=a, b=b: sn.collision(state, after, a, b))  # type: ignore[misc]
+                    term = lor(term, partial(sn.collision, state, after, a, b))
             out["no_collision"] = term
         if "no_stuck" in self.props:
             term = 0
             for r in range(n):
-                term = lor(term, lambda r=r: sn.stuck(state, r))  # type: ignore[misc]
+                term = lor(term, partial(sn.stuck, state, r))
             out["no_stuck"] = term
         if "in_free_space" in self.props:
             term = 0
             for r in range(n):
-                term = lor(term, lambda r=r: lnot(sn.in_free_space(state, r)))  # type: ignore[misc]
+                term = lor(term, lnot(sn.in_free_space(state, r)))
             out["in_free_space"] = term
         if "all_reach" in self.props:
             all_done: Val = 1
             for r in range(n):
-                all_done = land(all_done, lambda r=r: sn.done(state, r))  # type: ignore[misc]
+                all_done = land(all_done, partial(sn.done, state, r))
             crosses = land(compare("<=", state.time, self.horizon),
-                           lambda: compare(">", arith("+", state.time, delay), self.horizon))
-            out["all_reach"] = land(crosses, lambda: lnot(all_done))
+                           compare(">", arith("+", state.time, delay), self.horizon))
+            out["all_reach"] = land(crosses, lnot(all_done))
         if "no_livelock" in self.props:
             out["no_livelock"] = self._lasso(state, k)
         return out
@@ -128,18 +136,18 @@ class Bmc:
         now = self.sn.now_slot
         some_not_done: Val = 0
         for r in range(self.system.n):
-            some_not_done = lor(some_not_done, lambda r=r: lnot(self.sn.done(state, r)))  # type: ignore[misc]
+            some_not_done = lor(some_not_done, lnot(self.sn.done(state, r)))
         term: Val = 0
         for old in self.history:
             same: Val = 1
             for x, y in zip(old.v + old.loc, state.v + state.loc, strict=True):
-                same = land(same, lambda x=x, y=y: compare("==", x, y))  # type: ignore[misc]
+                same = land(same, partial(compare, "==", x, y))
             for j, (x, y) in enumerate(zip(old.c, state.c, strict=True)):
                 if j != now:
-                    same = land(same, lambda x=x, y=y: compare("==", x, y))  # type: ignore[misc]
-            term = lor(term, lambda s=same: s)  # type: ignore[misc]
+                    same = land(same, partial(compare, "==", x, y))
+            term = lor(term, same)
         self.history.append(state)
-        return land(some_not_done, lambda: term)
+        return land(some_not_done, term)
 
     # -- the loop -------------------------------------------------------------------------
     def run(self, max_depth: int | None = None, timeout: float | None = None) -> BmcResult:
@@ -155,6 +163,7 @@ class Bmc:
         limit = max_depth if max_depth is not None else 10**7
         try:
             while k < limit and open_props:
+                self.sn.deadline = deadline
                 res = self.sn.step(s, k)
                 self.selects.extend(res.selects)
                 if not isinstance(settle(as_bool(res.unstable)), int) or settle(
@@ -175,8 +184,8 @@ class Bmc:
                 if stopped:
                     break
                 quiescent = compare("==", res.delay, INF)
-                live = land(lnot(quiescent),
-                            lambda: compare("<=", res.after.time, self.horizon))
+                before_horizon = compare("<=", res.after.time, self.horizon)
+                live = land(lnot(quiescent), before_horizon)
                 r = self._check(live, deadline)
                 if r is None:
                     stopped = "timeout"
@@ -200,6 +209,8 @@ class Bmc:
                     stopped = "depth"
         except KeyboardInterrupt:
             stopped = "interrupted"
+        except OutOfTime:
+            stopped = "timeout"
         for name in open_props:
             if stopped in ("timeout", "interrupted"):
                 verdicts[name] = PropertyVerdict(name, "unknown", k, "depth",

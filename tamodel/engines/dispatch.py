@@ -3,14 +3,16 @@
 * explicit — exhaustive enumeration of the choice tree; exact, and the fastest
   where choices are few. It decides deterministic scenarios and small ones.
 * z3 — the symbolic unrolling (tamodel.engines.bmc); choices become solver
-  variables instead of branches.
+  variables instead of branches. Exact and fast while the run is deterministic;
+  with symbolic scan phases it does not get past a few steps on the thesis case
+  (docs/performance.md), so `auto` does not pick it for wide choice trees.
 * search — seeded random runs of the interpreter: it can only find violations, never
   prove; every violation it finds is a real run of the model (replayed like any
   other counterexample). It is the falsification pass for choice trees far too wide
   to enumerate (5 robots with "any" scan phase and +-50 ms jitter).
 
-`auto` runs explicit when the choice tree is small enough to finish, else search and
-then z3 on what is still open; every verdict names the engine that gave it.
+`auto` runs explicit when the choice tree is small enough to finish, else search
+(which can only answer "violated" or "unknown"); every verdict names its engine.
 """
 
 from __future__ import annotations
@@ -70,7 +72,6 @@ def check(system: RobotSystem, properties: Sequence[str], engine: str = "auto",
     """Bounded check of `properties` up to the horizon with the chosen engine(s)."""
     say = progress or (lambda _m: None)
     horizon = system.horizon if horizon is None else horizon
-    t0 = time.monotonic()
     if engine == "explicit" or (engine == "auto"
                                 and initial_branching(system) <= EXPLICIT_BRANCHING_LIMIT
                                 and depth is None):
@@ -81,19 +82,13 @@ def check(system: RobotSystem, properties: Sequence[str], engine: str = "auto",
         return Bmc(system, properties, horizon, say).run(depth, timeout)
     if engine == "search":
         return random_search(system, properties, horizon, timeout, say)
-    say("choice tree too wide to enumerate: random search first, then z3 BMC")
-    found = random_search(system, properties, horizon, timeout * 0.4, say)
-    decided = {p: v for p, v in found.properties.items() if v.verdict == "violated"}
-    rest = [p for p in properties if p not in decided]
-    result = found
-    if rest:
-        left = max(1.0, timeout - (time.monotonic() - t0))
-        result = Bmc(system, rest, horizon, say).run(depth, left)
-        result.engine = "search+z3"
-        result.stats["search_runs"] = found.stats.get("runs")
-    merged = {p: decided.get(p) or result.properties[p] for p in properties}
-    result.properties = merged
-    result.elapsed_s = time.monotonic() - t0
+    say("choice tree too wide to enumerate: random search for violations")
+    result = random_search(system, properties, horizon, timeout, say)
+    for verdict in result.properties.values():
+        if verdict.verdict == "unknown":
+            verdict.detail += (f"; about {initial_branching(system):.1g} choice combinations are "
+                               "too many to enumerate, and the z3 unrolling does not finish on "
+                               "symbolic phases and jitter at this size (--engine z3 to try)")
     return result
 
 

@@ -10,6 +10,7 @@ from tamodel.simulate import Interpreter, ListChooser, ReplayError, Run
 from tamodel.system import RobotSystem
 from tamodel.trace import Choice
 
+
 class EngineError(Exception):
     """The engine disagrees with the interpreter: a bug in tamodel, never bad input."""
 

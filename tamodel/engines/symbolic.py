@@ -21,10 +21,12 @@ mention the variables of step k-1.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Union
+from functools import partial
+from typing import Any, TypeAlias
 
 import z3
 
@@ -45,11 +47,12 @@ from tamodel.model.expr import (
     Var,
     children,
     substitute,
+    substitute_target,
 )
 from tamodel.model.network import Edge
 from tamodel.system import RobotSystem, in_free_space_expr, position_exprs
 
-Val = Union[int, z3.ExprRef]
+Val: TypeAlias = Any  # an int, or a z3.ExprRef (z3 ships no type stubs)
 INF = 10**9
 DEFAULT_ROUNDS = 8
 
@@ -110,22 +113,27 @@ def ite(c: Val, a: Val, b: Val) -> Val:  # noqa: D103
     return z3.If(cb, z(as_int(a)), z(as_int(b)))
 
 
-def land(a: Val, b: Callable[[], Val]) -> Val:
-    """Short-circuit conjunction (b is only evaluated when a may be true)."""
+def _force(b: Val | Callable[[], Val]) -> Val:
+    return b() if callable(b) else b
+
+
+def land(a: Val, b: Val | Callable[[], Val]) -> Val:
+    """Short-circuit conjunction (a callable b is only evaluated when a may be true)."""
     x = as_bool(a)
     if isinstance(x, int):
-        return as_bool(b()) if x else 0
-    y = as_bool(b())
+        return as_bool(_force(b)) if x else 0
+    y = as_bool(_force(b))
     if isinstance(y, int):
         return x if y else 0
     return z3.And(x, y)
 
 
-def lor(a: Val, b: Callable[[], Val]) -> Val:
+def lor(a: Val, b: Val | Callable[[], Val]) -> Val:
+    """Short-circuit disjunction (a callable b is only evaluated when a may be false)."""
     x = as_bool(a)
     if isinstance(x, int):
-        return 1 if x else as_bool(b())
-    y = as_bool(b())
+        return 1 if x else as_bool(_force(b))
+    y = as_bool(_force(b))
     if isinstance(y, int):
         return 1 if y else x
     return z3.Or(x, y)
@@ -285,9 +293,9 @@ class SymbolicNetwork:
                 guard = substitute(e.guard, self.args[k])
                 if _mentions_select(guard):
                     raise ModelError(f"{p.name}: guards must not read select variables")
-                ups = [(substitute(a.target, self.args[k]), substitute(a.value, self.args[k]))
-                       for a in e.updates]
-                inst.append((e, guard, ups))  # type: ignore[arg-type]
+                ups = [(substitute_target(a.target, self.args[k]),
+                        substitute(a.value, self.args[k])) for a in e.updates]
+                inst.append((e, guard, ups))
             self.edges.append(inst)
         self.bounds = [
             [[(self.cn.clock_index(ck), substitute(b, self.args[k]))
@@ -300,6 +308,7 @@ class SymbolicNetwork:
         self.free_space = [in_free_space_expr(k, system.scenario.map.width)
                            for k in range(len(robots))]
         self.now_slot = self.cn.clock_slot["now"][0]
+        self.deadline: float | None = None
 
     # -- values -----------------------------------------------------------------------
     def new_var(self, name: str, lo: int | None = None, hi: int | None = None) -> z3.ArithRef:
@@ -344,7 +353,7 @@ class SymbolicNetwork:
             if not 0 <= idx < size:
                 raise ModelError(f"{e.name}[{idx}] out of range")
             return "v", base + idx
-        return "v", (base, size, idx)  # type: ignore[return-value]
+        return "v", (base, size, idx)
 
     def eval(self, e: Expr, s: SymState, sels: dict[str, Val]) -> Val:
         if isinstance(e, Const):
@@ -357,7 +366,7 @@ class SymbolicNetwork:
                 for j in range(size - 2, -1, -1):
                     out = ite(compare("==", idx, j), s.v[base + j], out)
                 return out
-            return s.v[where]  # type: ignore[index]
+            return s.v[where]
         if isinstance(e, Clock):
             return s.c[self.cn.clock_index(e)]
         if isinstance(e, Table):
@@ -402,7 +411,7 @@ class SymbolicNetwork:
             at = compare("==", here, src)
             if isinstance(at, int) and not at:
                 continue
-            en = land(at, lambda g=guard: self.eval(g, s, {}))  # type: ignore[misc]
+            en = land(at, partial(self.eval, guard, s, {}))
             if isinstance(en, int) and not en:
                 continue
             sels: dict[str, Val] = {}
@@ -417,13 +426,13 @@ class SymbolicNetwork:
                 val = self.eval(value, t, sels)
                 kind, where = self.slot(target, t, sels)
                 if kind == "c":
-                    t.c[where] = val  # type: ignore[index]
+                    t.c[where] = val
                 elif isinstance(where, tuple):
                     base, size, idx = where
                     for j in range(size):
                         t.v[base + j] = ite(compare("==", idx, j), val, t.v[base + j])
                 else:
-                    t.v[where] = val  # type: ignore[index]
+                    t.v[where] = val
             t.loc[k] = self.cn.loc_index[k][e.dst]
             if any(not isinstance(x, int) for x in sels.values()):
                 out.append(SelectRecord(step, self.procs[k].name, e.label,
@@ -443,8 +452,7 @@ class SymbolicNetwork:
         for k in range(len(self.procs)):
             for e, guard, _ in self.edges[k]:
                 at = compare("==", s.loc[k], self.cn.loc_index[k][e.src])
-                en = land(at, lambda g=guard: self.eval(g, s, {}))  # type: ignore[misc]
-                out = lor(out, lambda x=en: x)  # type: ignore[misc]
+                out = lor(out, land(at, partial(self.eval, guard, s, {})))
         return out
 
     def delay(self, s: SymState) -> Val:
@@ -480,6 +488,10 @@ class SymbolicNetwork:
             before = s
             for p in order:
                 s = self.fire_round(s, p, k, records)
+                if self.deadline is not None and time.monotonic() > self.deadline:
+                    from tamodel.engines.bmc import OutOfTime
+
+                    raise OutOfTime
             if s is before or (s.concrete() and before.concrete() and _same(s, before)):
                 break
         unstable = self.enabled_any(s)
@@ -507,8 +519,8 @@ class SymbolicNetwork:
         xa1, ya1, _ = self.point(b_state, a)
         xb1, yb1, _ = self.point(b_state, b)
         if all(isinstance(x, int) for x in (xa0, ya0, da, xb0, yb0, db, xa1, ya1, xb1, yb1)):
-            return int(_collides_int(xa0, ya0, xb0, yb0, xa1, ya1, xb1, yb1,  # type: ignore[arg-type]
-                                     da, db, n, m))  # type: ignore[arg-type]
+            return int(_collides_int(xa0, ya0, xb0, yb0, xa1, ya1, xb1, yb1,
+                                     da, db, n, m))
         q = arith("*", da, db)
         r0x = arith("-", arith("*", xa0, db), arith("*", xb0, da))
         r0y = arith("-", arith("*", ya0, db), arith("*", yb0, da))

@@ -27,6 +27,7 @@ from tamodel.model.expr import (
     Table,
     Var,
     substitute,
+    substitute_target,
 )
 from tamodel.model.network import Edge, Network, Process
 
@@ -113,13 +114,17 @@ class CompiledNetwork:
         self.invariants: list[list[Callable[..., int] | None]] = []
         self.inv_bounds: list[list[list[tuple[int, Callable[..., int]]]]] = []
         for k, proc in enumerate(net.processes):
-            self.edges.append([self._edge(k, j, proc, e) for j, e in enumerate(proc.template.edges)])
+            self.edges.append(
+                [self._edge(k, j, proc, e) for j, e in enumerate(proc.template.edges)]
+            )
             invs: list[Callable[..., int] | None] = []
             bounds: list[list[tuple[int, Callable[..., int]]]] = []
             for loc in proc.template.locations:
                 inv = substitute(loc.invariant, dict(proc.args))
                 invs.append(None if inv == Const(1) else self.function(inv))
-                bounds.append([(self.clock_index(ck), self.function(e)) for ck, e in clock_bounds(inv)])
+                bounds.append(
+                    [(self.clock_index(ck), self.function(e)) for ck, e in clock_bounds(inv)]
+                )
             self.invariants.append(invs)
             self.inv_bounds.append(bounds)
         self.priority_order = sorted(
@@ -190,7 +195,7 @@ class CompiledNetwork:
         guard = substitute(edge.guard, args)
         lines = []
         for a in edge.updates:
-            target = substitute(a.target, args)
+            target = substitute_target(a.target, args)
             value = self.source(substitute(a.value, args))
             if isinstance(target, Clock):
                 lines.append(f"    c[{self.clock_index(target)}] = {value}")
@@ -210,6 +215,7 @@ class CompiledNetwork:
         env = dict(self.env)
         env["_chk"] = self._checker(proc.name, edge)
         exec(src, env)
+        update: Callable[..., None] = env["_upd"]  # type: ignore[assignment]
         return CompiledEdge(
             process=k,
             index=j,
@@ -217,7 +223,7 @@ class CompiledNetwork:
             src=self.loc_index[k][edge.src],
             dst=self.loc_index[k][edge.dst],
             guard=self.function(guard, sels),
-            update=env["_upd"],
+            update=update,
             select_names=sels,
             select_ranges=tuple(range(s.lo, s.hi + 1) for s in edge.selects),
             reads_clock=reads_clock(guard),
@@ -259,7 +265,9 @@ class CompiledNetwork:
                     out.append((ce, values))
         return out
 
-    def next_process(self, s: State) -> tuple[int, list[tuple[CompiledEdge, tuple[int, ...]]]] | None:
+    def next_process(
+        self, s: State
+    ) -> tuple[int, list[tuple[CompiledEdge, tuple[int, ...]]]] | None:
         """The process that fires next (highest priority, then declaration order)."""
         for k in self.priority_order:
             options = self.enabled_edges(s, k)

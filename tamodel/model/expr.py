@@ -222,6 +222,12 @@ def children(e: Expr) -> tuple[Expr, ...]:
     return ()
 
 
+def substitute_target(t: Var | Clock, params: dict[str, int]) -> Var | Clock:
+    """substitute() for an assignment target, keeping its type."""
+    index = substitute(t.index, params) if t.index is not None else None
+    return Var(t.name, index) if isinstance(t, Var) else Clock(t.name, index)
+
+
 def substitute(e: Expr, params: dict[str, int]) -> Expr:
     """Replace template parameters by constants (instantiating a template)."""
     if isinstance(e, Param):

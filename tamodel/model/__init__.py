@@ -1,0 +1,1 @@
+"""The model layer: expressions, timed-automata networks, and their compiled form."""
