@@ -139,8 +139,6 @@ def cmd_prove(args: argparse.Namespace) -> int:
     from tamodel.cli import progress
 
     system, props = _setup(args)
-    props = [p for p in props if p in ("no_collision", "no_stuck", "in_free_space")] or [
-        "no_collision", "no_stuck"]
     result = prove(system, props, args.timeout, progress)
     return _report(args, system, result, "prove")
 
@@ -165,7 +163,7 @@ def add_commands(sub: Any) -> None:
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bmc)
 
-    p = sub.add_parser("prove", help="unbounded proof of no_collision / no_stuck")
+    p = sub.add_parser("prove", help="unbounded proof of the scenario's properties (exhaustive)")
     p.add_argument("scenario")
     p.add_argument("--property", action="append", choices=PROPERTIES)
     p.add_argument("--timeout", type=positive_float, default=300.0)

@@ -76,7 +76,16 @@ def check(system: RobotSystem, properties: Sequence[str], engine: str = "auto",
                                 and initial_branching(system) <= EXPLICIT_BRANCHING_LIMIT
                                 and depth is None):
         say(f"explicit exploration of every choice up to {horizon} ms")
-        return Explorer(system, properties, horizon, progress=say).run(timeout)
+        bounded = [p for p in properties if p != "no_livelock"]
+        result = Explorer(system, bounded, horizon, progress=say).run(timeout)
+        if "no_livelock" in properties:
+            # a lasso is a property of all time: look for a cycle in the whole state graph
+            say("no_livelock: exploring the whole (clock-capped) state space for a cycle")
+            loops = Explorer(system, ["no_livelock"], None, unbounded=True,
+                             progress=say).run(timeout)
+            result.properties["no_livelock"] = loops.properties["no_livelock"]
+            result.properties = {p: result.properties[p] for p in properties}
+        return result
     if engine == "z3":
         say(f"z3 BMC up to {horizon} ms")
         return Bmc(system, properties, horizon, say).run(depth, timeout)

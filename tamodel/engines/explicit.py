@@ -122,6 +122,10 @@ class Explorer:
         open_props = list(self.props)
         verdicts: dict[str, PropertyVerdict] = {}
         seen: set[tuple[object, ...]] = set()
+        # the state graph, kept only to look for cycles (no_livelock, unbounded mode)
+        graph: dict[tuple[object, ...], list[tuple[object, ...]]] | None = (
+            {} if self.unbounded and "no_livelock" in self.props else None)
+        first_path: dict[tuple[object, ...], _Path | None] = {}
         stack: list[tuple[State, _Path | None, int]] = [(self.cn.initial(), None, 0)]
         depth = 0
         stopped = ""
@@ -130,6 +134,7 @@ class Explorer:
             while stack and open_props:
                 s, path, k = stack.pop()
                 depth = max(depth, k)
+                here = self.key(s) if graph is not None else ()
                 for end, p in self.instant(s, path):
                     d = self.cn.max_delay(end)
                     if not self.unbounded and d is not None and end.time + d > self.horizon:
@@ -149,6 +154,9 @@ class Explorer:
                         continue
                     nxt = self.cn.delay(end, d)
                     key = self.key(nxt)
+                    if graph is not None:
+                        graph.setdefault(here, []).append(key)
+                        first_path.setdefault(key, p)
                     if key in seen:
                         continue
                     seen.add(key)
@@ -167,6 +175,14 @@ class Explorer:
         except KeyboardInterrupt:
             stopped = "interrupted"
         covered = not stack and not stopped
+        if graph is not None and covered and "no_livelock" in open_props:
+            cycle = _cycle(graph)
+            if cycle is not None:
+                path = first_path.get(cycle)
+                verdicts["no_livelock"] = replay_counterexample(
+                    self.system, "no_livelock", depth, path.choices() if path else [],
+                    10**9, "explicit")
+                open_props.remove("no_livelock")
         for name in open_props:
             if covered:
                 scope = "forever" if self.unbounded else "horizon"
@@ -182,3 +198,19 @@ class Explorer:
         return BmcResult({p: verdicts[p] for p in self.props}, depth, self.horizon, covered,
                          "explicit", 0, 0.0, time.monotonic() - t0, stopped,
                          {"states": len(seen)})
+
+
+def _cycle(graph: dict[tuple[object, ...], list[tuple[object, ...]]]) -> tuple[object, ...] | None:
+    """A state on a cycle of the state graph, or None if it is acyclic (every run ends)."""
+    import networkx as nx
+
+    g = nx.DiGraph()
+    for a, succ in graph.items():
+        for b in succ:
+            g.add_edge(a, b)
+    try:
+        edges = nx.find_cycle(g)
+    except nx.NetworkXNoCycle:
+        return None
+    node: tuple[object, ...] = edges[0][0]
+    return node

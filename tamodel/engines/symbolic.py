@@ -320,6 +320,21 @@ class SymbolicNetwork:
             self.constraints.append(x <= hi)
         return x
 
+    def choice(self, name: str, lo: int, hi: int) -> Val:
+        """A select's value: a fresh variable, as a case split over its values when few.
+
+        As an ITE of constants the value keeps every later computation a case split
+        over the choice (see _distribute), which the solver handles as finite-domain
+        logic instead of arithmetic.
+        """
+        x = self.new_var(name, lo, hi)
+        if hi - lo + 1 > MAX_LEAVES:
+            return x
+        out: Val = hi
+        for value in range(hi - 1, lo - 1, -1):
+            out = ite(x == value, value, out)
+        return out
+
     def table(self, name: str, index: Val) -> Val:
         values = self.cn.tables[name]
         if isinstance(index, int):
@@ -419,8 +434,8 @@ class SymbolicNetwork:
                 if sel.lo == sel.hi:
                     sels[sel.name] = sel.lo
                 else:
-                    sels[sel.name] = self.new_var(f"{self.procs[k].name}.{e.label}.{sel.name}",
-                                                  sel.lo, sel.hi)
+                    sels[sel.name] = self.choice(f"{self.procs[k].name}.{e.label}.{sel.name}",
+                                                 sel.lo, sel.hi)
             t = s.copy()
             for target, value in ups:
                 val = self.eval(value, t, sels)
@@ -563,11 +578,19 @@ class SymbolicNetwork:
         return t
 
     def _cut_one(self, x: Val, name: str) -> Val:
+        """Keep constants, variables and small case splits of constants; name the rest.
+
+        A case split over choice conditions (ITE of constants) stays as it is: arithmetic
+        and table lookups distribute over its branches and fold to constants, while a
+        fresh variable would hide the values and make products nonlinear.
+        """
         x = settle(x)
         if isinstance(x, int) or z3.is_const(x):
             return x
         if z3.is_bool(x):
             x = z3.If(x, z3.IntVal(1), z3.IntVal(0))
+        if _leaves(x):
+            return x
         fresh = self.new_var(name)
         self.constraints.append(fresh == x)
         return fresh

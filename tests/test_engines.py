@@ -1,0 +1,134 @@
+"""The verification engines: verdicts on small scenarios, agreement, and replay.
+
+Every counterexample an engine returns must replay: its choices, re-run by the
+interpreter, give the same violation — and the written trace must replay through
+`--replay` semantics (first_difference) too.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+from tamodel.engines.bmc import Bmc
+from tamodel.engines.dispatch import check, prove, random_search
+from tamodel.engines.explicit import Explorer
+from tamodel.engines.results import BmcResult
+from tamodel.replay import first_difference
+from tamodel.scenario_loader import load_scenario
+from tamodel.simulate import Interpreter, ListChooser
+from tamodel.system import RobotSystem, build_system
+from tamodel.trace import load_trace
+
+ROOT = Path(__file__).resolve().parent.parent
+ALL = ["no_collision", "in_free_space", "no_stuck", "all_reach"]
+
+
+@cache
+def system(name: str) -> RobotSystem:
+    return build_system(load_scenario(ROOT / "scenarios" / f"{name}.yaml"))
+
+
+def assert_replays(sys_: RobotSystem, result: BmcResult, tmp_path: Path) -> None:
+    """Each violated property's trace, written and read back, re-runs identically."""
+    for name, v in result.properties.items():
+        if v.verdict != "violated":
+            continue
+        assert v.run is not None
+        assert any(x.property == name for x in v.run.violations)
+        path = tmp_path / f"{name}.json"
+        v.run.trace.write(path)
+        recorded = load_trace(path)
+        rerun = Interpreter(sys_).run(ListChooser(recorded.choices), recorded.horizon,
+                                      stop_on={name})
+        assert first_difference(recorded, rerun.trace) is None
+
+
+def verdicts(result: BmcResult) -> dict[str, str]:
+    return {n: v.verdict for n, v in result.properties.items()}
+
+
+def test_explicit_proves_every_property_of_merge2_for_the_horizon() -> None:
+    r = Explorer(system("merge-2"), ALL).run(60)
+    assert verdicts(r) == dict.fromkeys(ALL, "holds")
+    assert r.covered and all(v.scope == "horizon" for v in r.properties.values())
+
+
+def test_explicit_finds_the_merge_collision_at_its_exact_time(tmp_path: Path) -> None:
+    r = Explorer(system("small-merge"), ALL).run(60)
+    v = r.properties["no_collision"]
+    assert v.verdict == "violated" and v.time_ms == 227  # 510 - 200*sqrt(2) = 227.157 ms
+    assert verdicts(r)["no_stuck"] == "holds"
+    assert_replays(system("small-merge"), r, tmp_path)
+
+
+def test_explicit_corridor_headon_ends_stuck_and_never_loops(tmp_path: Path) -> None:
+    sys_ = system("corridor-headon")
+    r = check(sys_, ALL + ["no_livelock"], "explicit", timeout=60)
+    assert verdicts(r) == {"no_collision": "holds", "in_free_space": "holds",
+                           "no_stuck": "violated", "all_reach": "violated",
+                           "no_livelock": "proved"}
+    assert_replays(sys_, r, tmp_path)
+
+
+def test_search_finds_the_collision_that_free_timing_allows(tmp_path: Path) -> None:
+    """With free phases and +-50 ms jitter the robots of merge-2 can collide."""
+    sys_ = system("small-merge-any")
+    r = random_search(sys_, ["no_collision"], sys_.horizon, 20.0, lambda _m: None)
+    assert verdicts(r)["no_collision"] == "violated"
+    assert_replays(sys_, r, tmp_path)
+
+
+def test_z3_decides_a_deterministic_case_without_the_solver() -> None:
+    r = Bmc(system("thesis-working"), ["no_collision", "all_reach"]).run(timeout=60)
+    assert verdicts(r) == {"no_collision": "holds", "all_reach": "holds"}
+    assert r.covered and r.solver_calls == 0
+
+
+def test_z3_and_explicit_agree_on_the_merge_collision(tmp_path: Path) -> None:
+    z = Bmc(system("small-merge"), ["no_collision"]).run(timeout=60)
+    e = Explorer(system("small-merge"), ["no_collision"]).run(60)
+    assert z.properties["no_collision"].time_ms == e.properties["no_collision"].time_ms == 227
+    assert_replays(system("small-merge"), z, tmp_path)
+
+
+def test_z3_solves_for_the_backoff_choices_that_strand_a_robot(tmp_path: Path) -> None:
+    """The back-off lengths are solver variables; the model the solver picks replays."""
+    sys_ = system("corridor-headon")
+    r = Bmc(sys_, ["no_stuck"]).run(timeout=60)
+    assert verdicts(r) == {"no_stuck": "violated"}
+    assert r.solver_calls > 0 and r.stats["choice_vars"] > 0
+    assert_replays(sys_, r, tmp_path)
+
+
+def test_z3_timeout_is_a_verdict() -> None:
+    r = Bmc(system("thesis-nonworking-noisy"), ["no_stuck"]).run(timeout=2)
+    assert verdicts(r) == {"no_stuck": "unknown"} and r.stopped == "timeout"
+
+
+def test_prove_gives_unbounded_proofs_and_counterexamples(tmp_path: Path) -> None:
+    ok = prove(system("merge-2"), ["no_collision", "no_stuck"])
+    assert verdicts(ok) == {"no_collision": "proved", "no_stuck": "proved"}
+    bad = prove(system("corridor-headon"), ["no_collision", "no_stuck"])
+    assert verdicts(bad) == {"no_collision": "proved", "no_stuck": "violated"}
+    assert_replays(system("corridor-headon"), bad, tmp_path)
+
+
+@pytest.mark.parametrize("name", ["thesis-working", "thesis-nonworking"])
+def test_thesis_cases_as_given_hold_in_both_engines(name: str) -> None:
+    props = ["no_collision", "no_stuck", "all_reach"]
+    e = Explorer(system(name), props).run(60)
+    z = Bmc(system(name), props).run(timeout=60)
+    assert verdicts(e) == verdicts(z) == dict.fromkeys(props, "holds")
+    assert e.covered and z.covered
+
+
+@pytest.mark.parametrize("name", ["thesis-nonworking-noisy", "thesis-working-noisy"])
+def test_thesis_noisy_cases_collide_and_the_collision_replays(name: str, tmp_path: Path) -> None:
+    sys_ = system(name)
+    r = check(sys_, ["no_collision"], "auto", timeout=30)
+    v = r.properties["no_collision"]
+    assert v.verdict == "violated" and set(v.robots) == {"r3", "r4"}
+    assert_replays(sys_, r, tmp_path)
