@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from PIL import ImageDraw
+from PIL import Image, ImageDraw
 
 from tamodel.gridmap import Cell, planning_blocked
 from tamodel.pictures import (
@@ -35,6 +35,10 @@ def plan_png(sc: Scenario, routes: Mapping[str, Sequence[Cell]], path: Path) -> 
         mark_cell(draw, m, r.goal, scale, colour, "square")
         px, py = cell_centre_px(m, r.start, scale)
         draw.text((px + scale * 0.6, py - scale), r.id, fill=colour)
-    draw.text((4, 2), f"{sc.name}: routes (circle = start, square = goal, red = inflated)",
-              fill=(40, 40, 40))
-    save_png(img, path)
+    caption = 22
+    framed = Image.new("RGB", (img.width, img.height + caption), (245, 245, 245))
+    framed.paste(img, (0, caption))
+    ImageDraw.Draw(framed).text(
+        (6, 5), f"{sc.name}: main routes (circle = start, square = goal, light red = inflated)",
+        fill=(30, 30, 30))
+    save_png(framed, path)

@@ -219,6 +219,9 @@ class Bmc:
                 verdicts[name] = PropertyVerdict(name, "holds", k, "horizon",
                                                  detail=f"proved for the horizon {self.horizon} ms "
                                                  f"(every run explored, depth {k})")
+            elif name == "all_reach":
+                verdicts[name] = PropertyVerdict(name, "unknown", k, "depth",
+                                                 detail=f"the horizon lies beyond depth {k}")
             else:
                 verdicts[name] = PropertyVerdict(name, "holds", k, "depth",
                                                  detail=f"no counterexample up to depth {k}")

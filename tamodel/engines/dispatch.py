@@ -73,11 +73,10 @@ def check(system: RobotSystem, properties: Sequence[str], engine: str = "auto",
     say = progress or (lambda _m: None)
     horizon = system.horizon if horizon is None else horizon
     if engine == "explicit" or (engine == "auto"
-                                and initial_branching(system) <= EXPLICIT_BRANCHING_LIMIT
-                                and depth is None):
+                                and initial_branching(system) <= EXPLICIT_BRANCHING_LIMIT):
         say(f"explicit exploration of every choice up to {horizon} ms")
         bounded = [p for p in properties if p != "no_livelock"]
-        result = Explorer(system, bounded, horizon, progress=say).run(timeout)
+        result = Explorer(system, bounded, horizon, progress=say).run(timeout, max_depth=depth)
         if "no_livelock" in properties:
             # a lasso is a property of all time: look for a cycle in the whole state graph
             say("no_livelock: exploring the whole (clock-capped) state space for a cycle")

@@ -116,7 +116,9 @@ class Explorer:
             found.append(Violation("all_reach", s.time, (), "a run ends with a robot not DONE"))
         return found
 
-    def run(self, timeout: float | None = None, max_states: int | None = None) -> BmcResult:
+    def run(self, timeout: float | None = None, max_states: int | None = None,
+            max_depth: int | None = None) -> BmcResult:
+        """Explore every choice; with max_depth, instants beyond it are not expanded."""
         t0 = time.monotonic()
         deadline = t0 + timeout if timeout else None
         open_props = list(self.props)
@@ -129,6 +131,7 @@ class Explorer:
         stack: list[tuple[State, _Path | None, int]] = [(self.cn.initial(), None, 0)]
         depth = 0
         stopped = ""
+        truncated = False
         last = t0
         try:
             while stack and open_props:
@@ -160,6 +163,9 @@ class Explorer:
                     if key in seen:
                         continue
                     seen.add(key)
+                    if max_depth is not None and k + 1 >= max_depth:
+                        truncated = True
+                        continue
                     stack.append((nxt, p, k + 1))
                 now = time.monotonic()
                 if now - last > 2.0:
@@ -184,7 +190,15 @@ class Explorer:
                     10**9, "explicit")
                 open_props.remove("no_livelock")
         for name in open_props:
-            if covered:
+            if covered and truncated and name == "all_reach":
+                verdicts[name] = PropertyVerdict(name, "unknown", depth, "depth",
+                                                 detail=f"the horizon lies beyond depth "
+                                                 f"{max_depth}")
+            elif covered and truncated:
+                verdicts[name] = PropertyVerdict(name, "holds", depth, "depth",
+                                                 detail=f"no counterexample up to depth "
+                                                 f"{max_depth} ({len(seen)} states)")
+            elif covered:
                 scope = "forever" if self.unbounded else "horizon"
                 what = ("proved: every reachable state explored" if self.unbounded else
                         f"proved for the horizon {self.horizon} ms (every run explored)")
@@ -195,7 +209,8 @@ class Explorer:
                 verdicts[name] = PropertyVerdict(name, "unknown", depth, "depth",
                                                  detail=f"{stopped or 'stopped'} after "
                                                  f"{len(seen)} states, depth {depth}")
-        return BmcResult({p: verdicts[p] for p in self.props}, depth, self.horizon, covered,
+        return BmcResult({p: verdicts[p] for p in self.props}, depth, self.horizon,
+                         covered and not truncated,
                          "explicit", 0, 0.0, time.monotonic() - t0, stopped,
                          {"states": len(seen)})
 
