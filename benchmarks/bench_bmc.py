@@ -218,7 +218,8 @@ def selected(only: list[str] | None, engines: list[str]) -> list[Case]:
     names = {c.scenario for c in CASES}
     for n in only or []:
         if n not in names:
-            raise SystemExit(f"bench_bmc: unknown scenario {n!r}; known: {', '.join(sorted(names))}")
+            known = ", ".join(sorted(names))
+            raise SystemExit(f"bench_bmc: unknown scenario {n!r}; known: {known}")
     return [c for c in CASES if (not only or c.scenario in only) and c.engine in engines]
 
 

@@ -9,9 +9,6 @@ routes and robots on top of `map_image` with `cell_centre_px`, `draw_route` and
 
 from __future__ import annotations
 
-import contextlib
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 from PIL import Image, ImageDraw
 
-from tamodel.errors import InputError
+from tamodel.files import write_atomic
 from tamodel.gridmap import FREE, OCCUPIED, UNKNOWN, Cell, OccupancyMap
 
 RGB = tuple[int, int, int]
@@ -157,29 +154,5 @@ def mark_cell(
 
 
 def save_png(img: Image.Image, path: Path) -> None:
-    """Write a PNG atomically: a temporary file in the same directory, then a rename.
-
-    A crash or full disk leaves either the old file or none, never half a picture
-    that a report would then link to.
-    """
-    path = Path(path)
-    try:
-        fd, tmp_name = tempfile.mkstemp(
-            prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or Path(".")
-        )
-    except OSError as exc:
-        raise InputError(path, None, "cannot write the picture", found=exc.strerror) from None
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as out:
-            img.save(out, format="PNG")
-        tmp.chmod(0o644)
-        os.replace(tmp, path)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise InputError(path, None, "cannot write the picture", found=exc.strerror) from None
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
+    """Write a PNG atomically (tamodel.files): never half a picture a report links to."""
+    write_atomic(path, lambda out: img.save(out, format="PNG"), "picture")

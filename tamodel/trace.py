@@ -11,13 +11,12 @@ that the same steps come out.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from tamodel.errors import InputError
+from tamodel.files import write_atomic
 
 FORMAT = "tamodel-trace"
 VERSION = 1
@@ -93,19 +92,9 @@ class Trace:
 
     def write(self, path: Path) -> None:
         """Write atomically: a reader never sees half a trace."""
-        write_text_atomic(path, json.dumps(self.to_json(), indent=1) + "\n")
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        data = (json.dumps(self.to_json(), indent=1) + "\n").encode()
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, lambda out: out.write(data), "trace")
 
 
 def load_trace(path: Path) -> Trace:

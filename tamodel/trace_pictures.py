@@ -16,12 +16,9 @@ check compares.
 from __future__ import annotations
 
 import bisect
-import contextlib
 import functools
 import math
-import os
-import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -32,6 +29,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from tamodel import discretization as disc
 from tamodel.errors import InputError
+from tamodel.files import write_atomic
 from tamodel.gridmap import planning_blocked
 from tamodel.pictures import (
     INFLATED_RGB,
@@ -885,33 +883,11 @@ def run_gif(system: RobotSystem, trace: Trace, path: Path, fps: int = 10, speedu
               .quantize(palette=palette, dither=Image.Dither.NONE)
               for n, t in enumerate(times)]
     durations = [round(1000 / fps)] * (len(frames) - 1) + [HOLD_MS]
-    _save_atomic(path, lambda out: frames[0].save(
+    write_atomic(path, lambda out: frames[0].save(
         out, format="GIF", save_all=True, append_images=frames[1:], duration=durations, loop=0,
-        optimize=True))
+        optimize=True), "picture")
 
 
-def _save_atomic(path: Path, write: Callable[[Any], None]) -> None:
-    """Write through a temporary file in the target directory, then rename it into place."""
-    path = Path(path)
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                        dir=path.parent or Path("."))
-    except OSError as exc:
-        raise InputError(path, None, "cannot write the picture", found=exc.strerror) from None
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as out:
-            write(out)
-        tmp.chmod(0o644)
-        os.replace(tmp, path)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise InputError(path, None, "cannot write the picture", found=exc.strerror) from None
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
 
 
 __all__ = ["CONTACT_RGB", "Segment", "collision", "end_time_ms", "fmt_ms", "frame_times",

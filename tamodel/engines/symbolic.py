@@ -30,7 +30,7 @@ from typing import Any, TypeAlias
 
 import z3
 
-from tamodel.model.compiled import CompiledNetwork, ModelError, clock_bounds
+from tamodel.model.compiled import CompiledNetwork, ModelError, c_div, c_mod, clock_bounds
 from tamodel.model.expr import (
     ARITH,
     COMPARE,
@@ -181,12 +181,19 @@ def _distribute(fn: Callable[[Val, Val], Val], a: Val, b: Val) -> Val | None:
     return None
 
 
+def _case_split(fn: Callable[[Val, Val], Val], a: Val, b: Val) -> Val | None:
+    """fn distributed over small case splits of constants, when a or b is one."""
+    if isinstance(a, int) and isinstance(b, int):
+        return None
+    if (isinstance(a, int) or _leaves(a)) and (isinstance(b, int) or _leaves(b)):
+        return _distribute(fn, a, b)
+    return None
+
+
 def arith(op: str, a: Val, b: Val) -> Val:
-    if not (isinstance(a, int) and isinstance(b, int)):
-        if (isinstance(a, int) or _leaves(a)) and (isinstance(b, int) or _leaves(b)):
-            d = _distribute(lambda x, y: arith(op, x, y), a, b)
-            if d is not None:
-                return d
+    d = _case_split(lambda x, y: arith(op, x, y), a, b)
+    if d is not None:
+        return d
     if isinstance(a, int) and isinstance(b, int):
         if op == "+":
             return a + b
@@ -195,12 +202,9 @@ def arith(op: str, a: Val, b: Val) -> Val:
         if op == "*":
             return a * b
         if op == "/":
-            q = abs(a) // abs(b)
-            return q if (a >= 0) == (b > 0) else -q
+            return c_div(a, b)
         if op == "%":
-            q = abs(a) // abs(b)
-            q = q if (a >= 0) == (b > 0) else -q
-            return a - b * q
+            return c_mod(a, b)
     x, y = z(as_int(a)), z(as_int(b))
     if op == "+":
         return x + y
@@ -214,11 +218,9 @@ def arith(op: str, a: Val, b: Val) -> Val:
 
 
 def compare(op: str, a: Val, b: Val) -> Val:
-    if not (isinstance(a, int) and isinstance(b, int)):
-        if (isinstance(a, int) or _leaves(a)) and (isinstance(b, int) or _leaves(b)):
-            d = _distribute(lambda x, y: compare(op, x, y), a, b)
-            if d is not None:
-                return d
+    d = _case_split(lambda x, y: compare(op, x, y), a, b)
+    if d is not None:
+        return d
     if isinstance(a, int) and isinstance(b, int):
         return int(
             {"==": a == b, "!=": a != b, "<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b}[op]

@@ -59,13 +59,15 @@ def _ix(i: int, n: int) -> int:
     raise ModelError(f"array index {i} out of range 0..{n - 1}")
 
 
-def _div(a: int, b: int) -> int:
+def c_div(a: int, b: int) -> int:
+    """C integer division (truncates), as UPPAAL and Promela do."""
     q = abs(a) // abs(b)
     return q if (a >= 0) == (b > 0) else -q
 
 
-def _mod(a: int, b: int) -> int:
-    return a - b * _div(a, b)
+def c_mod(a: int, b: int) -> int:
+    """C remainder (sign of the dividend)."""
+    return a - b * c_div(a, b)
 
 
 @dataclass(frozen=True)
@@ -107,7 +109,7 @@ class CompiledNetwork:
             {loc.name: j for j, loc in enumerate(p.template.locations)} for p in net.processes
         ]
         self.loc_names = [[loc.name for loc in p.template.locations] for p in net.processes]
-        self.env: dict[str, object] = {"_ix": _ix, "_div": _div, "_mod": _mod}
+        self.env: dict[str, object] = {"_ix": _ix, "c_div": c_div, "c_mod": c_mod}
         for name, values in self.tables.items():
             self.env["T_" + name] = values
         self.edges: list[list[CompiledEdge]] = []
@@ -178,9 +180,9 @@ class CompiledNetwork:
             if e.op == "||":
                 return f"(1 if {a} or {b} else 0)"
             if e.op == "/":
-                return f"_div({a},{b})"
+                return f"c_div({a},{b})"
             if e.op == "%":
-                return f"_mod({a},{b})"
+                return f"c_mod({a},{b})"
             return f"({a}{e.op}{b})"
         raise ModelError(f"cannot compile {e!r}")
 
