@@ -147,15 +147,32 @@ def lnot(a: Val) -> Val:
 MAX_LEAVES = 16
 
 
+_LEAVES: dict[int, tuple[z3.ExprRef, int]] = {}
+_OPS: dict[tuple[str, str, object, object], tuple[Val, Val, Val]] = {}
+
+
+def _key(x: Val) -> object:
+    return x if isinstance(x, int) else ("t", x.get_id())
+
+
 def _leaves(x: z3.ExprRef, limit: int = MAX_LEAVES) -> int:
-    """Number of constant leaves of an ITE tree of integer constants (0 if it is not one)."""
+    """Number of constant leaves of an ITE tree of integer constants (0 if it is not one).
+
+    Memoized by term id (the cache holds the term, so the id is not reused): the same
+    case splits are asked about again and again while a step is built.
+    """
+    hit = _LEAVES.get(x.get_id())
+    if hit is not None:
+        return hit[1]
+    n = 0
     if z3.is_int_value(x):
-        return 1
-    if z3.is_app_of(x, z3.Z3_OP_ITE):
+        n = 1
+    elif z3.is_app_of(x, z3.Z3_OP_ITE):
         a = _leaves(x.arg(1), limit)
         b = _leaves(x.arg(2), limit) if a else 0
-        return a + b if a and b and a + b <= limit else 0
-    return 0
+        n = a + b if a and b and a + b <= limit else 0
+    _LEAVES[x.get_id()] = (x, n)
+    return n
 
 
 def _int_of(x: z3.ExprRef) -> Val:
@@ -190,7 +207,27 @@ def _case_split(fn: Callable[[Val, Val], Val], a: Val, b: Val) -> Val | None:
     return None
 
 
+def _memo(kind: str, op: str, a: Val, b: Val, fn: Callable[[], Val]) -> Val:
+    """Symbolic results memoized by operand identity (concrete ones are cheap anyway)."""
+    if isinstance(a, int) and isinstance(b, int):
+        return fn()
+    k = (kind, op, _key(a), _key(b))
+    hit = _OPS.get(k)
+    if hit is None:
+        hit = (a, b, fn())
+        _OPS[k] = hit
+    return hit[2]
+
+
 def arith(op: str, a: Val, b: Val) -> Val:
+    return _memo("a", op, a, b, lambda: _arith(op, a, b))
+
+
+def compare(op: str, a: Val, b: Val) -> Val:
+    return _memo("c", op, a, b, lambda: _compare(op, a, b))
+
+
+def _arith(op: str, a: Val, b: Val) -> Val:
     d = _case_split(lambda x, y: arith(op, x, y), a, b)
     if d is not None:
         return d
@@ -217,7 +254,7 @@ def arith(op: str, a: Val, b: Val) -> Val:
     return x % y
 
 
-def compare(op: str, a: Val, b: Val) -> Val:
+def _compare(op: str, a: Val, b: Val) -> Val:
     d = _case_split(lambda x, y: compare(op, x, y), a, b)
     if d is not None:
         return d
