@@ -151,6 +151,12 @@ _LEAVES: dict[int, tuple[z3.ExprRef, int]] = {}
 _OPS: dict[tuple[str, str, object, object], tuple[Val, Val, Val]] = {}
 
 
+def reset_caches() -> None:
+    """Forget memoized terms (each SymbolicNetwork starts afresh, so memory stays bounded)."""
+    _LEAVES.clear()
+    _OPS.clear()
+
+
 def _key(x: Val) -> object:
     return x if isinstance(x, int) else ("t", x.get_id())
 
@@ -316,6 +322,7 @@ class SymbolicNetwork:
     """Evaluates the network's expressions and edges on SymStates."""
 
     def __init__(self, system: RobotSystem, rounds: int = DEFAULT_ROUNDS) -> None:
+        reset_caches()
         self.system = system
         self.cn = CompiledNetwork(system.network)
         self.net = system.network
