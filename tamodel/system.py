@@ -25,7 +25,6 @@ from tamodel import discretization as disc
 from tamodel.errors import InputError
 from tamodel.gridmap import Cell, planning_blocked
 from tamodel.model.expr import (
-    FALSE,
     TRUE,
     And,
     Clock,
@@ -547,5 +546,3 @@ def in_free_space_expr(k: int, width: int) -> Expr:
         Table("FREE", Var("ty", idx) * width + Var("tx", idx)).eq(1),
     )
 
-
-__all__ = ["FALSE", "RobotSystem", "build_system", "position_exprs", "in_free_space_expr"]

@@ -22,9 +22,8 @@ mention the variables of step k-1.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from fractions import Fraction
 from functools import partial
 from typing import Any, TypeAlias
 
@@ -679,12 +678,3 @@ def _collides_int(xa0: int, ya0: int, xb0: int, yb0: int, xa1: int, ya1: int, xb
         return m * (r1x * r1x + r1y * r1y) < lim
     cross = r0x * wy - r0y * wx
     return m * cross * cross < lim * (wx * wx + wy * wy)
-
-
-def fraction_check(p0: Sequence[Fraction], p1: Sequence[Fraction], d2: Fraction) -> bool:
-    """Reference for tests: the Fraction-based check used by the interpreter."""
-    from tamodel.properties import closest_approach
-
-    r0 = (p0[0], p0[1])
-    r1 = (p1[0], p1[1])
-    return closest_approach(r0, r1)[1] < d2
