@@ -25,9 +25,12 @@ import json
 import os
 import platform
 import pstats
+import re
 import resource
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,14 +75,20 @@ RATIO_SCENARIOS = ("thesis-working", "thesis-nonworking")
 
 # -- the child: one case in this process ---------------------------------------------------
 def verdict_text(v: Any) -> str:
-    """`holds(horizon)`, `holds(depth)`, `violated@4800ms`, `unknown` — short enough for a row."""
+    """`holds(horizon)`, `holds(depth)`, `violated@4800ms`, `unknown` — short enough for a row.
+
+    A violation found by random search also names its seed: seed/runs of the row's
+    time is roughly when it was found.
+    """
     if v.verdict == "violated":
-        return f"violated@{v.time_ms}ms"
+        seed = re.search(r"random search, seed (\d+)", v.detail)
+        return f"violated@{v.time_ms}ms" + (f"(seed {seed.group(1)})" if seed else "")
     return f"{v.verdict}({v.scope})" if v.scope else v.verdict
 
 
 def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
     """Load, build and check one case; the numbers the parent prints, as a JSON-able dict."""
+    import tamodel
     from tamodel.engines.dispatch import check
     from tamodel.scenario_loader import load_scenario
     from tamodel.system import build_system
@@ -105,6 +114,7 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
         "solver_s": result.solver_s, "solver_calls": result.solver_calls,
         "stats": result.stats,
         "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "code": str(Path(tamodel.__file__).parent.parent),
     }
     if prof is not None:
         text = io.StringIO()
@@ -114,14 +124,24 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
 
 
 # -- the parent: one subprocess per row, then the table -----------------------------------
-def spawn(case: Case, timeout: float, profile: int) -> dict[str, Any]:
-    """Run `case` in a fresh interpreter; a crash or a hang becomes an `error` row."""
+def snapshot() -> Path:
+    """Copy tamodel/ aside so that every row runs the same code while the tree is edited."""
+    snap = Path(tempfile.mkdtemp(prefix="bench_bmc-"))
+    shutil.copytree(ROOT / "tamodel", snap / "tamodel",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    return snap
+
+
+def spawn(case: Case, timeout: float, profile: int, code: Path) -> dict[str, Any]:
+    """Run `case` in a fresh interpreter on the code in `code`; a crash or hang is an `error`."""
     spec = json.dumps({"scenario": case.scenario, "engine": case.engine,
                        "properties": case.properties, "timeout": timeout, "profile": profile})
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", spec]
     hard = 2 * timeout + 120  # engines stop themselves at `timeout`; this catches a hang
     try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=hard, cwd=ROOT)
+        env = {**os.environ, "PYTHONPATH": str(code)}
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=hard, cwd=ROOT,
+                              env=env)
     except subprocess.TimeoutExpired:
         return {"error": f"killed after {hard:.0f} s"}
     if done.returncode != 0:
@@ -214,6 +234,17 @@ def machine() -> str:
             f"z3 {z3.get_version_string()}, {datetime.date.today().isoformat()}")
 
 
+def code_version() -> str:
+    """The commit measured, and whether tamodel/ had uncommitted changes (rows differ then)."""
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", *args], capture_output=True, text=True, cwd=ROOT)
+        return done.stdout.rstrip() if done.returncode == 0 else ""
+
+    head = git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = [line[3:] for line in git("status", "--porcelain", "--", "tamodel").splitlines()]
+    return f"code: commit {head}" + (f" + uncommitted {', '.join(dirty)}" if dirty else "")
+
+
 def selected(only: list[str] | None, engines: list[str]) -> list[Case]:
     names = {c.scenario for c in CASES}
     for n in only or []:
@@ -249,11 +280,20 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"bench_bmc: unknown engine {bad[0]!r}; known: {', '.join(ENGINE_NAMES)}")
     cases = selected(args.only, engines)
     print(machine(), flush=True)
-    print(f"timeout {args.timeout:g} s per case; one subprocess per row", flush=True)
+    print(code_version(), flush=True)
+    print(f"timeout {args.timeout:g} s per case; one subprocess per row, all on a snapshot of "
+          "tamodel/ taken at the start", flush=True)
+    code = snapshot()
     results = []
-    for case in cases:
-        print(f"  running {case.scenario} / {case.engine} ...", file=sys.stderr, flush=True)
-        results.append((case, spawn(case, args.timeout, args.profile)))
+    try:
+        for case in cases:
+            print(f"  running {case.scenario} / {case.engine} ...", file=sys.stderr, flush=True)
+            results.append((case, spawn(case, args.timeout, args.profile, code)))
+    finally:
+        shutil.rmtree(code, ignore_errors=True)
+    for _, row in results:
+        if row.get("code", str(code)) != str(code):
+            raise SystemExit(f"bench_bmc: a row ran the code in {row['code']}, not the snapshot")
     print(table([HEADER] + [cells(c, r) for c, r in results]))
     for line in ratios(results):
         print(line)

@@ -229,16 +229,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                              expected=sc.digest[:16], found=replayed.digest[:16])
         chooser: Any = ListChooser(replayed.choices)
         horizon = replayed.horizon
+        stop_on: list[str] | None = replayed.stop_on
     elif args.choices:
         chooser = ListChooser(load_trace(Path(args.choices)).choices, strict=False)
         horizon = args.horizon
+        stop_on = None
     else:
         chooser = RandomChooser(args.seed)
         horizon = args.horizon
+        stop_on = None
     progress("running")
     t0 = time.perf_counter()
     try:
-        run = interp.run(chooser, horizon)
+        run = interp.run(chooser, horizon, stop_on=stop_on)
     except ReplayError as e:
         raise InputError(args.replay or args.choices, "choices", str(e)) from None
     elapsed = time.perf_counter() - t0
@@ -251,6 +254,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from tamodel.replay import first_difference
 
         mismatch = first_difference(replayed, run.trace)
+        left = chooser.unused()
+        if mismatch is None and left:
+            mismatch = f"{len(left)} recorded choices were never asked for (first: {left[0]})"
     trace_path = Path(args.trace) if args.trace else None
     if trace_path:
         try:

@@ -237,12 +237,15 @@ class Interpreter:
         for k, summary in enumerate(summaries):
             loc = cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
             summary.final_mode = CONTROLLER_MODE[loc]
-        stuck = any(x.final_mode == "STUCK" for x in summaries)
-        if (end != "violation" or stuck) and not all(x.final_mode == "DONE" for x in summaries):
-            # a STUCK robot never becomes DONE, so all_reach is decided even if the run stopped
-            missing = tuple(x.id for x in summaries if x.final_mode != "DONE")
+        stuck = tuple(x.id for x in summaries if x.final_mode == "STUCK")
+        missing = tuple(x.id for x in summaries if x.final_mode != "DONE")
+        if end != "violation" and missing:
             note([Violation("all_reach", min(s.time, horizon), missing,
                             f"not DONE by {horizon} ms: {', '.join(missing)}")])
+        elif stuck:
+            # a STUCK robot never becomes DONE: all_reach is decided even if the run stopped
+            note([Violation("all_reach", s.time, stuck,
+                            f"{', '.join(stuck)} STUCK, so never DONE by {horizon} ms")])
         trace = Trace(
             scenario=str(self.system.scenario.path),
             digest=self.system.scenario.digest,
@@ -252,6 +255,7 @@ class Interpreter:
             steps=steps,
             violations=[x.to_json() for x in violations],
             end=end,
+            stop_on=sorted(stopping) if stop_at_violation else [],
         )
         return Run(trace, summaries, violations, s)
 

@@ -74,6 +74,7 @@ class Trace:
     violations: list[dict[str, Any]]
     end: str  # finished | horizon | violation | livelock | quiescent
     properties: dict[str, dict[str, Any]] = field(default_factory=dict)
+    stop_on: list[str] | None = None  # properties whose violation ends the run; None = all
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -84,6 +85,7 @@ class Trace:
             "engine": self.engine,
             "horizon": self.horizon,
             "end": self.end,
+            "stop_on": self.stop_on,
             "properties": self.properties,
             "violations": self.violations,
             "choices": [c.to_json() for c in self.choices],
@@ -126,6 +128,7 @@ def load_trace(path: Path) -> Trace:
         ]
         return Trace(str(raw["scenario"]), str(raw["digest"]), str(raw["engine"]),
                      int(raw["horizon"]), choices, steps, list(raw["violations"]),
-                     str(raw["end"]), dict(raw.get("properties", {})))
+                     str(raw["end"]), dict(raw.get("properties", {})),
+                     None if raw.get("stop_on") is None else [str(p) for p in raw["stop_on"]])
     except (KeyError, TypeError, ValueError, AttributeError) as e:
         raise InputError(path, None, f"malformed trace ({type(e).__name__}: {e})") from None

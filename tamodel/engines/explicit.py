@@ -136,7 +136,7 @@ class Explorer:
         try:
             while stack and open_props:
                 s, path, k = stack.pop()
-                depth = max(depth, k)
+                depth = max(depth, k + 1)  # instants explored on the deepest path
                 here = self.key(s) if graph is not None else ()
                 for end, p in self.instant(s, path):
                     d = self.cn.max_delay(end)
