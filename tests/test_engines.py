@@ -132,3 +132,23 @@ def test_thesis_noisy_cases_collide_and_the_collision_replays(name: str, tmp_pat
     v = r.properties["no_collision"]
     assert v.verdict == "violated" and set(v.robots) == {"r3", "r4"}
     assert_replays(sys_, r, tmp_path)
+
+
+def test_cli_replays_a_counterexample_that_passes_an_earlier_collision(tmp_path: Path) -> None:
+    """warehouse-10 collides at 15.1 s; the no_stuck trace (27.3 s) must replay past that."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    bmc = subprocess.run([sys.executable, "-m", "tamodel", "bmc",
+                          str(ROOT / "scenarios" / "warehouse-10.yaml"), "--property", "no_stuck",
+                          "--timeout", "60", "--out", str(out), "--json"],
+                         capture_output=True, text=True, check=False)
+    assert bmc.returncode == 1, bmc.stderr
+    trace = json.loads(bmc.stdout)["properties"]["no_stuck"]["trace"]
+    assert any(v["property"] == "no_collision" for v in load_trace(Path(trace)).violations)
+    replay = subprocess.run([sys.executable, "-m", "tamodel", "simulate",
+                             str(ROOT / "scenarios" / "warehouse-10.yaml"), "--replay", trace,
+                             "--json"], capture_output=True, text=True, check=False)
+    assert json.loads(replay.stdout)["replay"]["reproduced"] is True, replay.stdout[-500:]
