@@ -166,9 +166,9 @@ class Bmc:
                 self.sn.deadline = deadline
                 res = self.sn.step(s, k)
                 self.selects.extend(res.selects)
-                if not isinstance(settle(as_bool(res.unstable)), int) or settle(
-                        as_bool(res.unstable)) == 1:
-                    r = self._check(res.unstable, deadline)
+                unstable = settle(as_bool(res.unstable))
+                if not (isinstance(unstable, int) and unstable == 0):
+                    r = self._check(unstable, deadline)
                     if r == z3.sat:
                         raise EngineError(f"step {k}: an edge is still enabled after "
                                           f"{self.sn.rounds} rounds; raise the round bound")
