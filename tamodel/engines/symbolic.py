@@ -21,6 +21,7 @@ mention the variables of step k-1.
 
 from __future__ import annotations
 
+import operator
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -232,31 +233,24 @@ def compare(op: str, a: Val, b: Val) -> Val:
     return _memo("c", op, a, b, lambda: _compare(op, a, b))
 
 
+_RING = {"+": operator.add, "-": operator.sub, "*": operator.mul}
+_ORDER = {"==": operator.eq, "!=": operator.ne, "<": operator.lt, "<=": operator.le,
+          ">": operator.gt, ">=": operator.ge}
+
+
 def _arith(op: str, a: Val, b: Val) -> Val:
     d = _case_split(lambda x, y: arith(op, x, y), a, b)
     if d is not None:
         return d
     if isinstance(a, int) and isinstance(b, int):
-        if op == "+":
-            return a + b
-        if op == "-":
-            return a - b
-        if op == "*":
-            return a * b
-        if op == "/":
-            return c_div(a, b)
-        if op == "%":
-            return c_mod(a, b)
+        if op in _RING:
+            return int(_RING[op](a, b))
+        return c_div(a, b) if op == "/" else c_mod(a, b)
     x, y = z(as_int(a)), z(as_int(b))
-    if op == "+":
-        return x + y
-    if op == "-":
-        return x - y
-    if op == "*":
-        return x * y
-    if op == "/":
-        return x / y  # Z3 Int division floors; model divisions have non-negative operands
-    return x % y
+    if op in _RING:
+        return _RING[op](x, y)
+    # Z3's Int division and modulo floor; every division in the model has operands >= 0
+    return x / y if op == "/" else x % y
 
 
 def _compare(op: str, a: Val, b: Val) -> Val:
@@ -264,21 +258,8 @@ def _compare(op: str, a: Val, b: Val) -> Val:
     if d is not None:
         return d
     if isinstance(a, int) and isinstance(b, int):
-        return int(
-            {"==": a == b, "!=": a != b, "<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b}[op]
-        )
-    x, y = z(as_int(a)), z(as_int(b))
-    if op == "==":
-        return x == y
-    if op == "!=":
-        return x != y
-    if op == "<":
-        return x < y
-    if op == "<=":
-        return x <= y
-    if op == ">":
-        return x > y
-    return x >= y
+        return int(_ORDER[op](a, b))
+    return _ORDER[op](z(as_int(a)), z(as_int(b)))
 
 
 @dataclass
