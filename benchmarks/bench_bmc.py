@@ -66,6 +66,8 @@ CASES: tuple[Case, ...] = (
     Case("merge-2", "z3"),
     Case("small-merge-any", "auto"),
     Case("small-merge-any", "z3"),
+    Case("warehouse-10-aisles", "explicit"),
+    Case("warehouse-10-aisles", "z3"),
     Case("warehouse-10", "auto"),
     Case("warehouse-20", "auto"),
 )

@@ -50,10 +50,19 @@ def verdicts(result: BmcResult) -> dict[str, str]:
     return {n: v.verdict for n, v in result.properties.items()}
 
 
-def test_explicit_proves_every_property_of_merge2_for_the_horizon() -> None:
-    r = Explorer(system("merge-2"), ALL).run(60)
-    assert verdicts(r) == dict.fromkeys(ALL, "holds")
-    assert r.covered and all(v.scope == "horizon" for v in r.properties.values())
+def test_explicit_proves_merge2_safe_but_late_for_the_horizon(tmp_path: Path) -> None:
+    """col waits, backs off and replans: safe, but still moving at the 14256 ms horizon.
+
+    (A run still going at the horizon must count as an all_reach violation, not only a
+    run that ends before it: the explicit engine once missed exactly this case.)
+    """
+    sys_ = system("merge-2")
+    r = Explorer(sys_, ALL).run(60)
+    assert verdicts(r) == {"no_collision": "holds", "in_free_space": "holds",
+                           "no_stuck": "holds", "all_reach": "violated"}
+    assert r.covered and r.properties["no_collision"].scope == "horizon"
+    assert r.properties["all_reach"].time_ms == sys_.horizon == 14256
+    assert_replays(sys_, r, tmp_path)
 
 
 def test_explicit_finds_the_merge_collision_at_its_exact_time(tmp_path: Path) -> None:

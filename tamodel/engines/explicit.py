@@ -100,15 +100,15 @@ class Explorer:
                 raise ModelError(f"more than {MAX_EVENTS_PER_INSTANT} events at {st.time} ms")
         return out
 
-    def violations(self, s: State, delay: int | None) -> list[Violation]:
+    def violations(self, s: State, delay: int | None, crosses: bool) -> list[Violation]:
+        """Violations in s and over the delay after it; `crosses`: the horizon falls in it."""
         found = [v for v in self.checker.state_violations(s) if v.property in self.props]
         if "no_collision" in self.props:
             hit = self.checker.collision(s, delay or 0)
             if hit:
                 found.append(hit)
         if "all_reach" in self.props and not self.unbounded:
-            ends_after = delay is None or s.time + delay > self.horizon
-            if s.time <= self.horizon and ends_after and not self.checker.all_done(
+            if s.time <= self.horizon and crosses and not self.checker.all_done(
                     s.v, s.c, s.loc):
                 found.append(Violation("all_reach", self.horizon, (), "not every robot DONE"))
         if "all_reach" in self.props and self.unbounded and delay is None and not \
@@ -144,7 +144,8 @@ class Explorer:
                         d_check: int | None = self.horizon - end.time
                     else:
                         d_check = d
-                    for v in self.violations(end, d_check if d is not None else None):
+                    crosses = d is None or end.time + d > self.horizon
+                    for v in self.violations(end, d_check if d is not None else None, crosses):
                         if v.property in open_props:
                             choices = p.choices() if p else []
                             verdicts[v.property] = replay_counterexample(
