@@ -68,10 +68,14 @@ def _report(args: argparse.Namespace, system: Any, result: BmcResult, what: str)
         if name in traces:
             entry["trace"] = traces[name]
         props[name] = entry
-    robots: list[dict[str, Any]] = []
+    # per-robot outcome (DESIGN §10 `robots`): of the first counterexample, or else of one
+    # run of the model (seed 0; with no choices in the scenario it is the only run)
     first = next((v.run for v in result.properties.values() if v.run is not None), None)
-    if first is not None:
-        robots = [r.to_json() for r in first.robots]
+    if first is None:
+        from tamodel.simulate import Interpreter, RandomChooser
+
+        first = Interpreter(system).run(RandomChooser(0), result.horizon, record_steps=False)
+    robots = [r.to_json() for r in first.robots]
     data = {
         "properties": props,
         "robots": robots,

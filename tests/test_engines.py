@@ -161,3 +161,21 @@ def test_cli_replays_a_counterexample_that_passes_an_earlier_collision(tmp_path:
                              str(ROOT / "scenarios" / "warehouse-10.yaml"), "--replay", trace,
                              "--json"], capture_output=True, text=True, check=False)
     assert json.loads(replay.stdout)["replay"]["reproduced"] is True, replay.stdout[-500:]
+
+
+def test_bmc_json_reports_every_robot_even_when_everything_holds(tmp_path: Path) -> None:
+    import json
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "tamodel", "bmc",
+                          str(ROOT / "scenarios" / "thesis-working.yaml"), "--json",
+                          "--out", str(tmp_path)], capture_output=True, text=True, check=False)
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert {p: v["verdict"] for p, v in data["properties"].items()} == {
+        "no_collision": "holds", "in_free_space": "holds", "all_reach": "holds",
+        "no_stuck": "holds"}
+    assert [(r["id"], r["final_mode"], r["arrival_ms"]) for r in data["robots"]] == [
+        ("r1", "DONE", 9370), ("r2", "DONE", 14892), ("r3", "DONE", 16667),
+        ("r4", "DONE", 15969), ("r5", "DONE", 13118)]
