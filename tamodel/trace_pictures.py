@@ -794,9 +794,39 @@ def _frame_caption(canvas: _Canvas, trace: Trace, t: float, end: float) -> list[
     return [Segment("", f"t = {fmt_ms(t)} ms", TEXT_RGB, slot), *modes,
             Segment("", MODE_LEGEND, GREY), NEWLINE,
             Segment("small-square", "scan record: where a robot last saw the others", GREY),
+            Segment("", "dots: lane of its move", GREY),
             Segment("square", "start", GREY), Segment("cross", "goal", GREY), NEWLINE,
             Segment("ring" if collision(trace) else "", outcome,
                     CONTACT_RGB if trace.violations else OK_RGB)]
+
+
+def _lane(system: RobotSystem, k: int, r: dict[str, Any]) -> list[tuple[int, int]]:
+    """The lane robot k checks for its current move (MOVING) or the move it waits for."""
+    cell = (int(r["cell"][0]), int(r["cell"][1]))
+    if r["mode"] == "MOVING":
+        nxt = (int(r["to"][0]), int(r["to"][1]))
+    elif r["mode"] == "WAITING":
+        route = system.trees[system.scenario.robots[k].id].routes[int(r["route"])].cells
+        i = int(r["index"])
+        nxt = route[i + 1] if i + 1 < len(route) else cell
+    else:
+        return []
+    if nxt == cell:
+        return []
+    spec = system.scenario.robots[k]
+    offsets = disc.lane_offsets(disc.heading_of(nxt[0] - cell[0], nxt[1] - cell[1]),
+                                system.scenario.map.resolution, spec.length, spec.width,
+                                spec.safe_margin, spec.stop_zone)
+    return [(cell[0] + dx, cell[1] + dy) for dx, dy in offsets]
+
+
+def _draw_lanes(pen: _Pen, canvas: _Canvas, robots: Sequence[dict[str, Any]]) -> None:
+    """Each moving or waiting robot's lane as small dots in a light shade of its colour."""
+    radius = max(1.0, 0.12 * canvas.scale)
+    for k, r in enumerate(robots):
+        shade = _blend(_colour(k), WHITE, TRAIL_SHARE)
+        for cell in _lane(canvas.system, k, r):
+            pen.disc(cell, radius, shade, None)
 
 
 def _draw_records(pen: _Pen, canvas: _Canvas, robots: Sequence[dict[str, Any]]) -> None:
@@ -818,6 +848,7 @@ def _frame(canvas: _Canvas, motion: _Motion, trace: Trace, t: float, end: float,
     for k, points in enumerate(_paths_until(motion, t)):
         pen.path(points, _blend(_colour(k), WHITE, TRAIL_SHARE), max(1, canvas.line_width // 2))
     robots = trace.steps[_state_index(trace, t)].robots if trace.steps else ()
+    _draw_lanes(pen, canvas, robots)
     at = motion.at(t)
     labels = canvas.labels(pen)
     for k in range(canvas.system.n):
