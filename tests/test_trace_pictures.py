@@ -218,3 +218,23 @@ def test_a_trace_of_other_robots_is_refused(working: Case, tmp_path: Path) -> No
     with pytest.raises(InputError, match="robots"):
         run_png(system, other, tmp_path / "run.png")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_gif_lane_of_a_waiting_robot_is_the_lane_of_the_move_it_waits_for() -> None:
+    from tamodel import discretization as disc
+    from tamodel.scenario_loader import load_scenario
+    from tamodel.simulate import Interpreter, RandomChooser
+    from tamodel.system import build_system
+    from tamodel.trace_pictures import _lane
+
+    system = build_system(load_scenario(ROOT / "scenarios" / "wait-pass.yaml"))
+    run = Interpreter(system).run(RandomChooser(0))
+    k = [r.id for r in system.scenario.robots].index("waiter")
+    waiting = next(s.robots[k] for s in run.trace.steps if s.robots[k]["mode"] == "WAITING")
+    route = system.trees["waiter"].routes[waiting["route"]].cells
+    here, nxt = route[waiting["index"]], route[waiting["index"] + 1]
+    lane = _lane(system, k, waiting)
+    assert nxt in lane and here not in lane
+    assert len(lane) == len(disc.lane_offsets(
+        disc.heading_of(nxt[0] - here[0], nxt[1] - here[1]), 0.255, 0.2, 0.2, 0.02,
+        system.scenario.robots[k].stop_zone))
