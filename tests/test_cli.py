@@ -401,6 +401,4 @@ def test_timeout_is_unknown_verdict(tmp_path: Path) -> None:
     data = ok_json(result, code=3)
     assert data["properties"]["no_stuck"]["verdict"] == "unknown"
     assert data["stopped"] == "timeout"
-    # the engine's own clock: the deadline is honoured, give or take one uninterruptible
-    # piece of term building (up to a few seconds on the noisy thesis case)
-    assert data["elapsed_s"] < 3 + 10
+    assert data["elapsed_s"] < 3 + 5  # the engine's own clock: the deadline is honoured
