@@ -16,8 +16,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from tamodel.model.compiled import CompiledNetwork, State
-from tamodel.model.expr import And, InLoc, Or
-from tamodel.system import CONTROLLER, RobotSystem, in_free_space_expr, position_exprs
+from tamodel.model.expr import And
+from tamodel.system import RobotSystem, controller_in, in_free_space_expr, position_exprs
 
 Point = tuple[Fraction, Fraction]
 
@@ -89,10 +89,9 @@ class PropertyChecker:
             self.pos.append((cn.function(x), cn.function(y), cn.function(d)))
         width = system.scenario.map.width
         self.free = [cn.function(in_free_space_expr(k, width)) for k in range(len(robots))]
-        self.stuck = [cn.function(InLoc(f"{CONTROLLER}_{r.id}", "Stuck")) for r in robots]
-        self.done = [cn.function(InLoc(f"{CONTROLLER}_{r.id}", "Done")) for r in robots]
-        self.all_done = cn.function(And(*(InLoc(f"{CONTROLLER}_{r.id}", "Done") for r in robots)))
-        self.any_stuck = cn.function(Or(*(InLoc(f"{CONTROLLER}_{r.id}", "Stuck") for r in robots)))
+        self.stuck = [cn.function(controller_in(r.id, "Stuck")) for r in robots]
+        self.done = [cn.function(controller_in(r.id, "Done")) for r in robots]
+        self.all_done = cn.function(And(*(controller_in(r.id, "Done") for r in robots)))
         self.res = system.scenario.map.resolution
 
     def position(self, s: State, k: int) -> Point:

@@ -18,7 +18,7 @@ from typing import Any, Protocol
 from tamodel.model.compiled import CompiledEdge, CompiledNetwork, ModelError, State
 from tamodel.properties import PropertyChecker, Violation
 from tamodel.scenario import PROPERTIES
-from tamodel.system import CONTROLLER, CONTROLLER_MODE, MOVER, RobotSystem
+from tamodel.system import CONTROLLER, CONTROLLER_MODE, MOVER, RobotSystem, process_name
 from tamodel.trace import Choice, Event, Step, Trace
 
 MAX_EVENTS_PER_INSTANT = 10_000
@@ -116,8 +116,8 @@ class Interpreter:
         self.props = PropertyChecker(system, self.cn)
         self.ids = [r.id for r in system.scenario.robots]
         self.robot_of = {p.name: self.ids[dict(p.args)["i"]] for p in system.network.processes}
-        self.ctl = [self.cn.proc_index[f"{CONTROLLER}_{rid}"] for rid in self.ids]
-        self.mov = [self.cn.proc_index[f"{MOVER}_{rid}"] for rid in self.ids]
+        self.ctl = [self.cn.proc_index[process_name(CONTROLLER, rid)] for rid in self.ids]
+        self.mov = [self.cn.proc_index[process_name(MOVER, rid)] for rid in self.ids]
 
     def snapshot(self, s: State) -> tuple[dict[str, Any], ...]:
         """Every robot's state as the trace shows it."""

@@ -74,6 +74,16 @@ CONTROLLER_MODE = {
 i = Param("i")
 
 
+def process_name(role: str, robot_id: str) -> str:
+    """The one naming rule for processes: role_robot (e.g. Controller_r3)."""
+    return f"{role}_{robot_id}"
+
+
+def controller_in(robot_id: str, location: str) -> Expr:
+    """True while the robot's controller is in `location` (Done, Stuck, ...)."""
+    return InLoc(process_name(CONTROLLER, robot_id), location)
+
+
 def v(name: str, index: ExprLike | None = None) -> Var:
     return Var(name, lift(index) if index is not None else i)
 
@@ -103,7 +113,7 @@ class RobotSystem:
         return len(self.scenario.robots)
 
     def process_name(self, role: str, k: int) -> str:
-        return f"{role}_{self.scenario.robots[k].id}"
+        return process_name(role, self.scenario.robots[k].id)
 
 
 def _lane_tables(sc: Scenario) -> tuple[int, tuple[int, ...]]:
@@ -306,7 +316,9 @@ def build_system(sc: Scenario) -> RobotSystem:
         _controller(sc, n, lane_reach, lane_size, bmax, jitter),
     )
     processes = tuple(
-        Process(f"{t.name}_{r.id}", t, (("i", k),)) for t in templates for k, r in enumerate(robots)
+        Process(process_name(t.name, r.id), t, (("i", k),))
+        for t in templates
+        for k, r in enumerate(robots)
     )
     undisturbed = tuple(
         route_time_ms(trees[r.id].routes[0].cells, res, r.speed, r.turn_rate, heads[k])
@@ -527,7 +539,7 @@ def position_exprs(k: int, robot_id: str) -> tuple[Expr, Expr, Expr]:
     stands at its `from` cell (during a turn, and after arriving from = to).
     """
     idx = Const(k)
-    mover = f"{MOVER}_{robot_id}"
+    mover = process_name(MOVER, robot_id)
     moving = Or(InLoc(mover, "Crossing"), InLoc(mover, "Crossing2"))
     mc = Clock("mc", idx)
     fx, fy, tx, ty, tc = (Var(nm, idx) for nm in ("fx", "fy", "tx", "ty", "tcross"))

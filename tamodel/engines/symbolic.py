@@ -50,7 +50,7 @@ from tamodel.model.expr import (
     substitute_target,
 )
 from tamodel.model.network import Edge
-from tamodel.system import RobotSystem, in_free_space_expr, position_exprs
+from tamodel.system import RobotSystem, controller_in, in_free_space_expr, position_exprs
 
 Val: TypeAlias = Any  # an int, or a z3.ExprRef (z3 ships no type stubs)
 INF = 10**9
@@ -446,7 +446,7 @@ class SymbolicNetwork:
     def fire_round(self, s: SymState, k: int, step: int, out: list[SelectRecord]) -> SymState:
         """Process k fires its enabled edge, if any (symbolically: an ITE over its edges)."""
         here = s.loc[k]
-        options: list[tuple[Val, SymState, int]] = []
+        options: list[tuple[Val, SymState]] = []
         for e, guard, ups in self.edges[k]:
             src = self.cn.loc_index[k][e.src]
             at = compare("==", here, src)
@@ -480,11 +480,11 @@ class SymbolicNetwork:
                                         tuple(sels), tuple(sels.values()), en, s.time))
             if isinstance(en, int):
                 return t  # the one enabled edge (guards of a process are disjoint)
-            options.append((en, t, 0))
+            options.append((en, t))
         if not options:
             return s
         merged = s
-        for en, t, _ in reversed(options):
+        for en, t in reversed(options):
             merged = merge(en, t, merged)
         return merged
 
@@ -584,11 +584,11 @@ class SymbolicNetwork:
 
     def stuck(self, s: SymState, k: int) -> Val:
         rid = self.system.scenario.robots[k].id
-        return self.eval(InLoc(f"Controller_{rid}", "Stuck"), s, {})
+        return self.eval(controller_in(rid, "Stuck"), s, {})
 
     def done(self, s: SymState, k: int) -> Val:
         rid = self.system.scenario.robots[k].id
-        return self.eval(InLoc(f"Controller_{rid}", "Done"), s, {})
+        return self.eval(controller_in(rid, "Done"), s, {})
 
     def in_free_space(self, s: SymState, k: int) -> Val:
         return self.eval(self.free_space[k], s, {})
