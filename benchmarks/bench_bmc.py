@@ -39,7 +39,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 NOISY_PROPS = ("no_collision", "all_reach")
-ENGINE_NAMES = ("auto", "explicit", "z3", "search")
+# z3-linear: the z3 engine with DESIGN §7's precomputed collision windows instead of
+# the exact polynomial test; k-induction: `tamodel prove --engine k-induction`
+ENGINE_NAMES = ("auto", "explicit", "z3", "search", "z3-linear", "k-induction")
 
 
 @dataclass(frozen=True)
@@ -54,8 +56,10 @@ class Case:
 CASES: tuple[Case, ...] = (
     Case("thesis-working", "explicit"),
     Case("thesis-working", "z3"),
+    Case("thesis-working", "z3-linear"),
     Case("thesis-nonworking", "explicit"),
     Case("thesis-nonworking", "z3"),
+    Case("thesis-nonworking", "z3-linear"),
     Case("thesis-working-noisy", "auto", NOISY_PROPS),
     Case("thesis-working-noisy", "z3", NOISY_PROPS),
     Case("thesis-nonworking-noisy", "auto", NOISY_PROPS),
@@ -64,6 +68,9 @@ CASES: tuple[Case, ...] = (
     Case("corridor-headon", "z3"),
     Case("merge-2", "auto"),
     Case("merge-2", "z3"),
+    Case("merge-2", "z3-linear"),
+    Case("follow-2", "k-induction", ("no_stuck",)),
+    Case("small-merge", "k-induction", ("no_collision",)),
     Case("small-merge-any", "auto"),
     Case("small-merge-any", "z3"),
     Case("warehouse-10-aisles", "explicit"),
@@ -104,7 +111,16 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
     t1 = time.perf_counter()
     if prof is not None:
         prof.enable()
-    result = check(system, props, case.engine, timeout)
+    if case.engine == "z3-linear":
+        from tamodel.engines.bmc import Bmc
+
+        result = Bmc(system, props, collision="linear").run(None, timeout)
+    elif case.engine == "k-induction":
+        from tamodel.engines.dispatch import prove
+
+        result = prove(system, props, timeout, engine="k-induction")
+    else:
+        result = check(system, props, case.engine, timeout)
     if prof is not None:
         prof.disable()
     wall = time.perf_counter() - t1
@@ -169,7 +185,7 @@ def states_cell(row: dict[str, Any]) -> str:
 
 
 def solver_cell(row: dict[str, Any]) -> str:
-    if row.get("engine") != "z3" or not row.get("elapsed_s"):
+    if row.get("engine") not in ("z3", "k-induction") or not row.get("elapsed_s"):
         return "-"
     share = 100 * row["solver_s"] / row["elapsed_s"]
     return f"{share:.0f}% ({row['solver_calls']})"

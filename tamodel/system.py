@@ -133,30 +133,37 @@ def _lane_tables(sc: Scenario) -> tuple[int, tuple[int, ...]]:
     return reach, tuple(table)
 
 
-def visible_expr(dx: Expr, dy: Expr, head: Expr, sc: Scenario) -> Expr:
-    """Scan visibility of offset (dx, dy) from heading `head`, as exact integer arithmetic.
+def _visibility_table(sc: Scenario) -> tuple[int, tuple[int, ...]]:
+    """VIS[(head*S + dx+R)*S + dy+R] = 1 iff a scanner in `head` sees offset (dx, dy).
 
-    Agrees with `discretization.visible` on every offset (tests check it): range on
-    squared cell distance, field of view as a sign or squared-cosine test on the dot
-    product with the heading vector (tables HX, HY).
+    A table rather than arithmetic: the range and field-of-view tests are products of
+    variables (nonlinear for a solver); as a lookup every engine and exporter reads the
+    same bits, computed once by `discretization.visible`.
     """
     laser, res = sc.laser, sc.map.resolution
-    r2 = math.floor((laser.max_range / res) ** 2 + 1e-6)
-    dist2 = dx * dx + dy * dy
-    in_range = dist2.le(r2)
-    dot = Table("HX", head) * dx + Table("HY", head) * dy
-    fov = laser.fov
-    if fov >= 360 - 1e-9:
-        cone: Expr = TRUE
-    elif abs(fov - 180) < 1e-9:
-        cone = dot.ge(0)
-    else:
-        cos2 = Fraction(math.cos(math.radians(fov / 2)) ** 2).limit_denominator(10**6)
-        hn2 = Table("HN2", head)  # |heading vector|^2: 1 or 2
-        lhs = dot * dot * cos2.denominator
-        rhs = dist2 * hn2 * cos2.numerator
-        cone = And(dot.gt(0), lhs.ge(rhs)) if fov < 180 else Or(dot.ge(0), lhs.le(rhs))
-    return Or(And(dx.eq(0), dy.eq(0)), And(in_range, cone))
+    # no offset between two cells of the map is longer than the map
+    reach = min(math.floor(laser.max_range / res + disc.EPS), max(sc.map.width, sc.map.height) - 1)
+    size = 2 * reach + 1
+    table = [0] * (8 * size * size)
+    for head in range(8):
+        for dx, dy in disc.visibility_offsets(head, res, laser.fov, laser.max_range):
+            if abs(dx) <= reach and abs(dy) <= reach:
+                table[(head * size + dx + reach) * size + dy + reach] = 1
+    return reach, tuple(table)
+
+
+def _goal_table(sc: Scenario) -> tuple[int, ...]:
+    """GOAL[i*W*H + y*W + x] = 1 iff cell (x, y) is within robot i's goal tolerance."""
+    w, h = sc.map.width, sc.map.height
+    table = [0] * (len(sc.robots) * w * h)
+    for k, r in enumerate(sc.robots):
+        tol2 = math.floor(r.tolerance**2 + 1e-9)
+        gx, gy = r.goal
+        for y in range(h):
+            for x in range(w):
+                if (x - gx) ** 2 + (y - gy) ** 2 <= tol2:
+                    table[k * w * h + y * w + x] = 1
+    return tuple(table)
 
 
 def build_system(sc: Scenario) -> RobotSystem:
@@ -218,15 +225,15 @@ def build_system(sc: Scenario) -> RobotSystem:
         detour = [-1]
 
     lane_reach, lane_table = _lane_tables(sc)
+    vis_reach, vis_table = _visibility_table(sc)
+    vis_size = 2 * vis_reach + 1
     lane_size = 2 * lane_reach + 1
     cross: list[int] = []
     turn: list[int] = []
-    tol2: list[int] = []
     maxwait: list[int] = []
     for r in robots:
         cross += [disc.edge_ms(res, r.speed), disc.diagonal_ms(res, r.speed)]
         turn += [disc.turn_ms(0, s, r.turn_rate) for s in range(5)]
-        tol2.append(math.floor(r.tolerance**2 + 1e-9))
         maxwait.append(-(-r.max_waiting_time // sc.laser.rate))
     jitter = sc.timing.jitter
     if jitter and min(cross) - jitter < 1:
@@ -252,12 +259,12 @@ def build_system(sc: Scenario) -> RobotSystem:
                    "offset blocks robot i's move in heading d"),
         ConstTable("CROSS", tuple(cross), "i*2 + diagonal -> crossing time (ms)"),
         ConstTable("TURN", tuple(turn), "i*5 + 45-degree steps -> turning time (ms)"),
-        ConstTable("HX", tuple(h[0] for h in disc.HEADINGS), "heading -> unit step x"),
-        ConstTable("HY", tuple(h[1] for h in disc.HEADINGS), "heading -> unit step y"),
-        ConstTable("HN2", tuple(h[0] ** 2 + h[1] ** 2 for h in disc.HEADINGS), "|step|^2"),
-        ConstTable("GX", tuple(r.goal[0] for r in robots), "goal x"),
-        ConstTable("GY", tuple(r.goal[1] for r in robots), "goal y"),
-        ConstTable("TOL2", tuple(tol2), "goal tolerance squared (cells^2)"),
+        ConstTable("VIS", vis_table,
+                   f"(head*{vis_size}+dx+{vis_reach})*{vis_size}+dy+{vis_reach} -> 1 if a "
+                   "scanner in that heading sees the offset"),
+        ConstTable("GOAL", _goal_table(sc),
+                   f"i*{sc.map.width * sc.map.height}+y*{sc.map.width}+x -> 1 if the cell is "
+                   "within robot i's goal tolerance"),
         ConstTable("MAXWAIT", tuple(maxwait), "scans blocked before recovery"),
         ConstTable("BACKOFF", tuple(sc.recovery.backoff_steps), "back-off choices (cells)"),
         ConstTable("FREE", free, "y*W + x -> 1 if the map cell is free"),
@@ -312,7 +319,7 @@ def build_system(sc: Scenario) -> RobotSystem:
 
     templates = (
         _mover(_scan_first(sc)),
-        _scanner(sc, n, phase_any),
+        _scanner(sc, n, phase_any, vis_reach),
         _controller(sc, n, lane_reach, lane_size, bmax, jitter),
     )
     processes = tuple(
@@ -386,7 +393,8 @@ def _mover(scan_first: bool) -> Template:
     )
 
 
-def _scanner(sc: Scenario, n: int, phase_any: bool) -> Template:
+def _scanner(sc: Scenario, n: int, phase_any: bool, reach: int) -> Template:
+    size = 2 * reach + 1
     scl = ck("sc")
     period = sc.laser.rate
     updates: list[Assign] = []
@@ -394,7 +402,8 @@ def _scanner(sc: Scenario, n: int, phase_any: bool) -> Template:
         # the record of robot j, unless j is the scanner itself (then it stays -1)
         dx = v("px", j) - v("px")
         dy = v("py", j) - v("py")
-        seen = And(i.ne(j), visible_expr(dx, dy, v("head"), sc))
+        seen = And(i.ne(j), dx.ge(-reach), dx.le(reach), dy.ge(-reach), dy.le(reach),
+                   Table("VIS", (v("head") * size + dx + reach) * size + dy + reach).eq(1))
         slot = i * n + j
         updates.append(Assign(Var("recx", slot), ite(seen, v("px", j), -1)))
         updates.append(Assign(Var("recy", slot), ite(seen, v("py", j), -1)))
@@ -440,8 +449,8 @@ def _controller(
                    Table("LANE", index).eq(1))
 
     blocked = Or(*(And(i.ne(j), lane_hit(j)) for j in range(n)))
-    gx, gy = Table("GX", i), Table("GY", i)
-    at_goal = ((fx - gx) * (fx - gx) + (fy - gy) * (fy - gy)).le(Table("TOL2", i))
+    cells = sc.map.width * sc.map.height
+    at_goal = Table("GOAL", i * cells + fy * sc.map.width + fx).eq(1)
     a = (d - v("head") + 8) % 8
     steps = ite(a.le(4), a, 8 - a)
     jit_sel = (Select("j", -jitter, jitter),) if jitter else ()

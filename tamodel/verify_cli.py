@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
-from tamodel.engines.dispatch import ENGINES, check, prove
+from tamodel.engines.dispatch import ENGINES, PROVE_ENGINES, check, prove
 from tamodel.engines.results import BmcResult, EngineError
 from tamodel.errors import InputError
 from tamodel.scenario import PROPERTIES
@@ -125,13 +126,23 @@ def _report(args: argparse.Namespace, system: Any, result: BmcResult, what: str)
     return EXIT_OK
 
 
+# seconds of --timeout kept back for writing traces and pictures after the engines stop
+OUTPUT_RESERVE_S = 3.0
+
+
+def _budget(args: argparse.Namespace, started: float) -> float:
+    """What is left of --timeout for the engines: the timeout is for the whole command."""
+    return max(1.0, float(args.timeout) - (time.monotonic() - started) - OUTPUT_RESERVE_S)
+
+
 def cmd_bmc(args: argparse.Namespace) -> int:
     from tamodel.cli import progress
 
+    started = time.monotonic()
     system, props = _setup(args)
     try:
-        result = check(system, props, args.engine, args.timeout, args.depth, args.horizon,
-                       progress)
+        result = check(system, props, args.engine, _budget(args, started), args.depth,
+                       args.horizon, progress)
     except EngineError as e:
         # a disagreement between engine and interpreter is a tamodel bug: say so, exit 3
         print(f"tamodel: internal engine error (please report): {e}", file=sys.stderr)
@@ -142,8 +153,9 @@ def cmd_bmc(args: argparse.Namespace) -> int:
 def cmd_prove(args: argparse.Namespace) -> int:
     from tamodel.cli import progress
 
+    started = time.monotonic()
     system, props = _setup(args)
-    result = prove(system, props, args.timeout, progress)
+    result = prove(system, props, _budget(args, started), progress, args.engine)
     return _report(args, system, result, "prove")
 
 
@@ -158,7 +170,8 @@ def add_commands(sub: Any) -> None:
                    help="check this property (repeatable; default: the scenario's)")
     b.add_argument("--engine", choices=ENGINES, default="auto")
     b.add_argument("--timeout", type=positive_float, default=120.0,
-                   help="seconds (default 120)")
+                   help="seconds for the whole command, model build and pictures included "
+                   "(default 120)")
     b.add_argument("--horizon", type=positive_int, default=None,
                    help="ms (default: the scenario's)")
     b.add_argument("--out", default="tamodel-out", help="directory for counterexample traces")
@@ -170,7 +183,11 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("prove", help="unbounded proof of the scenario's properties (exhaustive)")
     p.add_argument("scenario")
     p.add_argument("--property", action="append", choices=PROPERTIES)
-    p.add_argument("--timeout", type=positive_float, default=300.0)
+    p.add_argument("--engine", choices=PROVE_ENGINES, default="explicit",
+                   help="explicit: exhaustive state space (default); k-induction: Z3, "
+                   "experimental (finds counterexamples, rarely proves)")
+    p.add_argument("--timeout", type=positive_float, default=300.0,
+                   help="seconds for the whole command (default 300)")
     p.add_argument("--out", default="tamodel-out")
     p.add_argument("--png")
     p.add_argument("--gif")

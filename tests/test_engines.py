@@ -125,6 +125,17 @@ def test_prove_gives_unbounded_proofs_and_counterexamples(tmp_path: Path) -> Non
     assert_replays(system("corridor-headon"), bad, tmp_path)
 
 
+def test_k_induction_finds_the_merge_collision_in_its_base_case(tmp_path: Path) -> None:
+    """The base case is a BMC query from the initial state with the linear windows; the
+    collision it finds replays at the exact contact (227 ms, 0.180 m), flagged earlier."""
+    sys_ = system("small-merge")
+    r = prove(sys_, ["no_collision", "all_reach"], 60, engine="k-induction")
+    v = r.properties["no_collision"]
+    assert v.verdict == "violated" and v.time_ms == 227 and "0.180 m" in v.detail
+    assert r.properties["all_reach"].verdict == "unknown"  # not a property it handles
+    assert_replays(sys_, r, tmp_path)
+
+
 @pytest.mark.parametrize("name", ["thesis-working", "thesis-nonworking"])
 def test_thesis_cases_as_given_hold_in_both_engines(name: str) -> None:
     props = ["no_collision", "no_stuck", "all_reach"]

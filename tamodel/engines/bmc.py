@@ -22,6 +22,7 @@ from functools import partial
 
 import z3
 
+from tamodel.engines.linear_collision import LinearCollision
 from tamodel.engines.results import (
     BmcResult,
     EngineError,
@@ -56,7 +57,8 @@ class Bmc:
 
     def __init__(self, system: RobotSystem, properties: Sequence[str],
                  horizon: int | None = None,
-                 progress: Callable[[str], None] | None = None) -> None:
+                 progress: Callable[[str], None] | None = None,
+                 collision: str = "exact") -> None:
         self.system = system
         self.props = list(properties)
         self.horizon = system.horizon if horizon is None else horizon
@@ -68,6 +70,8 @@ class Bmc:
         self.calls = 0
         self.solver_s = 0.0
         self.history: list[SymState] = []
+        # "exact": the polynomial segment test; "linear": precomputed windows (DESIGN §7)
+        self.linear = LinearCollision(system, self.sn) if collision == "linear" else None
 
     # -- solver -----------------------------------------------------------------------
     def _sync(self) -> None:
@@ -104,7 +108,9 @@ class Bmc:
                     k: int) -> dict[str, Val]:
         sn, n = self.sn, self.system.n
         out: dict[str, Val] = {}
-        if "no_collision" in self.props:
+        if "no_collision" in self.props and self.linear is not None:
+            out["no_collision"] = self.linear.any(state, delay)
+        elif "no_collision" in self.props:
             term: Val = 0
             for a in range(n):
                 for b in range(a + 1, n):

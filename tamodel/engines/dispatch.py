@@ -100,14 +100,29 @@ def check(system: RobotSystem, properties: Sequence[str], engine: str = "auto",
     return result
 
 
+PROVE_ENGINES = ("explicit", "k-induction")
+
+
 def prove(system: RobotSystem, properties: Sequence[str], timeout: float = 300.0,
-          progress: Callable[[str], None] | None = None) -> BmcResult:
-    """Unbounded proof by exhaustive exploration of the finite (clock-capped) state space."""
+          progress: Callable[[str], None] | None = None, engine: str = "explicit") -> BmcResult:
+    """Unbounded proof: exhaustive exploration of the finite (clock-capped) state space,
+    or k-induction in Z3 for the safety properties it handles."""
     say = progress or (lambda _m: None)
+    if engine == "k-induction":
+        from tamodel.engines.induction import PROVABLE, KInduction
+
+        result = KInduction(system, properties, say).run(timeout)
+        for p in properties:
+            if p not in PROVABLE:
+                result.properties[p] = PropertyVerdict(
+                    p, "unknown", None, "", detail="k-induction handles only "
+                    + ", ".join(PROVABLE) + " (use --engine explicit)")
+        result.properties = {p: result.properties[p] for p in properties}
+        return result
     if initial_branching(system) > EXPLICIT_BRANCHING_LIMIT:
         say(f"warning: about {initial_branching(system):.2g} choice combinations; "
             "the proof will likely run out of time")
     return Explorer(system, properties, None, unbounded=True, progress=say).run(timeout)
 
 
-__all__ = ["ENGINES", "check", "initial_branching", "prove"]
+__all__ = ["ENGINES", "PROVE_ENGINES", "check", "initial_branching", "prove"]

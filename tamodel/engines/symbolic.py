@@ -335,6 +335,9 @@ class SymbolicNetwork:
                            for k in range(len(robots))]
         self.now_slot = self.cn.clock_slot["now"][0]
         self.deadline: float | None = None
+        # name the state after every firing: on a fully symbolic state (k-induction)
+        # the ITE nests of eight rounds would otherwise grow beyond what Z3 can digest
+        self.cut_every_firing = False
 
     # -- values -----------------------------------------------------------------------
     def new_var(self, name: str, lo: int | None = None, hi: int | None = None) -> z3.ArithRef:
@@ -529,6 +532,8 @@ class SymbolicNetwork:
             before = s
             for p in order:
                 s = self.fire_round(s, p, k, records)
+                if self.cut_every_firing:
+                    s = self.cut(s, f"{k}.{p}.{self.fresh}")
                 if self.deadline is not None and time.monotonic() > self.deadline:
                     from tamodel.engines.bmc import OutOfTime
 
@@ -594,7 +599,7 @@ class SymbolicNetwork:
         return self.eval(self.free_space[k], s, {})
 
     # -- cut points ------------------------------------------------------------------------
-    def cut(self, s: SymState, step: int) -> SymState:
+    def cut(self, s: SymState, step: int | str) -> SymState:
         """Replace every symbolic, non-variable value by a fresh variable (equal to it)."""
         t = s.copy()
         for vec, prefix in ((t.v, "v"), (t.c, "c"), (t.loc, "l")):
