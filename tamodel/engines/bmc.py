@@ -117,15 +117,9 @@ class Bmc:
                     term = lor(term, partial(sn.collision, state, after, a, b))
             out["no_collision"] = term
         if "no_stuck" in self.props:
-            term = 0
-            for r in range(n):
-                term = lor(term, partial(sn.stuck, state, r))
-            out["no_stuck"] = term
+            out["no_stuck"] = sn.some_stuck(state)
         if "in_free_space" in self.props:
-            term = 0
-            for r in range(n):
-                term = lor(term, lnot(sn.in_free_space(state, r)))
-            out["in_free_space"] = term
+            out["in_free_space"] = sn.some_off_free_space(state)
         if "all_reach" in self.props:
             all_done: Val = 1
             for r in range(n):
@@ -243,15 +237,11 @@ class Bmc:
         if self.selects_in_use():
             model = self.solver.model()
             for rec in self.selects:
-                fired = model.eval(zb(rec.fired), model_completion=True)
-                if not z3.is_true(fired):
+                values = rec.chosen(model)
+                if values is None:
                     continue
                 when = model.eval(z3.IntVal(rec.time) if isinstance(rec.time, int) else rec.time,
                                   model_completion=True).as_long()
-                values = {}
-                for nm, val in zip(rec.names, rec.values, strict=True):
-                    values[nm] = val if isinstance(val, int) else model.eval(
-                        val, model_completion=True).as_long()
                 choices.append(Choice(int(when), rec.process, rec.label, values))
         return replay_counterexample(self.system, name, k, choices, self.horizon, "bmc-z3")
 

@@ -44,6 +44,13 @@ class _Path:
         return out[::-1]
 
 
+def clock_cap(system: RobotSystem) -> int:
+    """A bound above every constant a clock is compared with (crossing, turn, period)."""
+    net = system.network
+    largest = max(max(t.values) for t in (net.table("CROSS"), net.table("TURN")))
+    return max(largest + system.scenario.timing.jitter, system.scenario.laser.rate) + 1
+
+
 class Explorer:
     def __init__(self, system: RobotSystem, properties: Sequence[str],
                  horizon: int | None = None, unbounded: bool = False,
@@ -56,15 +63,8 @@ class Explorer:
         self.checker = PropertyChecker(system, self.cn)
         self.progress = progress or (lambda _msg: None)
         self.now = self.cn.clock_slot["now"][0]
-        self.cap = self._clock_cap()
+        self.cap = clock_cap(system)
         self.names = [p.name for p in system.network.processes]
-
-    def _clock_cap(self) -> int:
-        """A bound above every constant a clock is compared with (crossing, turn, period)."""
-        net = self.system.network
-        largest = max(max(t.values) for t in (net.table("CROSS"), net.table("TURN")))
-        return max(largest + self.system.scenario.timing.jitter,
-                   self.system.scenario.laser.rate) + 1
 
     def key(self, s: State) -> tuple[object, ...]:
         if not self.unbounded:

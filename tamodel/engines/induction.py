@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import z3
 
 from tamodel.engines.bmc import OutOfTime
-from tamodel.engines.explicit import Explorer
+from tamodel.engines.explicit import clock_cap
 from tamodel.engines.linear_collision import LinearCollision
 from tamodel.engines.results import BmcResult, EngineError, PropertyVerdict, replay_counterexample
 from tamodel.engines.symbolic import (
@@ -40,7 +40,6 @@ from tamodel.engines.symbolic import (
     Val,
     compare,
     ite,
-    lnot,
     lor,
     zb,
 )
@@ -67,7 +66,7 @@ class Unrolling:
         self.sn = SymbolicNetwork(system)
         self.sn.cut_every_firing = True
         self.cn = self.sn.cn
-        self.cap = Explorer(system, []).cap
+        self.cap = clock_cap(system)
         self.now = self.sn.now_slot
         self.collide = LinearCollision(system, self.sn) if "no_collision" in self.props else None
         self.frames: list[Frame] = []
@@ -122,20 +121,14 @@ class Unrolling:
         return s.v + s.c + s.loc
 
     def bad(self, frame: Frame, name: str) -> Val:
-        sn, n, s = self.sn, self.system.n, frame.step.state
+        s = frame.step.state
         if name == "no_collision":
             assert self.collide is not None
             return self.collide.any(s, frame.step.delay)
         if name == "no_stuck":
-            out: Val = 0
-            for r in range(n):
-                out = lor(out, sn.stuck(s, r))
-            return out
+            return self.sn.some_stuck(s)
         if name == "in_free_space":
-            out = 0
-            for r in range(n):
-                out = lor(out, lnot(sn.in_free_space(s, r)))
-            return out
+            return self.sn.some_off_free_space(s)
         raise ValueError(name)
 
     def distinct(self, i: int, j: int) -> z3.BoolRef:
@@ -150,16 +143,10 @@ class Unrolling:
         return out
 
     def choices(self, model: z3.ModelRef, upto: int) -> list[Choice]:
-        out = []
-        for f in self.frames[:upto + 1]:
-            for rec in f.step.selects:
-                if not z3.is_true(model.eval(zb(rec.fired), model_completion=True)):
-                    continue
-                values = {nm: val if isinstance(val, int) else
-                          model.eval(val, model_completion=True).as_long()
-                          for nm, val in zip(rec.names, rec.values, strict=True)}
-                out.append(Choice(-1, rec.process, rec.label, values))
-        return out
+        """The choices the model makes, in order (frames carry no time: -1)."""
+        return [Choice(-1, rec.process, rec.label, values)
+                for f in self.frames[:upto + 1] for rec in f.step.selects
+                if (values := rec.chosen(model)) is not None]
 
 
 def counterexample(system: RobotSystem, name: str, depth: int, choices: list[Choice],

@@ -288,6 +288,14 @@ class SelectRecord:
     fired: Val
     time: Val
 
+    def chosen(self, model: z3.ModelRef) -> dict[str, int] | None:
+        """The values a solver model picks, or None when the edge does not fire in it."""
+        if not z3.is_true(model.eval(zb(self.fired), model_completion=True)):
+            return None
+        return {nm: val if isinstance(val, int) else
+                model.eval(val, model_completion=True).as_long()
+                for nm, val in zip(self.names, self.values, strict=True)}
+
 
 @dataclass
 class StepResult:
@@ -597,6 +605,20 @@ class SymbolicNetwork:
 
     def in_free_space(self, s: SymState, k: int) -> Val:
         return self.eval(self.free_space[k], s, {})
+
+    def some_stuck(self, s: SymState) -> Val:
+        """no_stuck is violated in s."""
+        out: Val = 0
+        for r in range(self.system.n):
+            out = lor(out, partial(self.stuck, s, r))
+        return out
+
+    def some_off_free_space(self, s: SymState) -> Val:
+        """in_free_space is violated in s."""
+        out: Val = 0
+        for r in range(self.system.n):
+            out = lor(out, lnot(self.in_free_space(s, r)))
+        return out
 
     # -- cut points ------------------------------------------------------------------------
     def cut(self, s: SymState, step: int | str) -> SymState:
