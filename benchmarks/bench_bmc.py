@@ -40,8 +40,11 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 NOISY_PROPS = ("no_collision", "all_reach")
 # z3-linear: the z3 engine with DESIGN §7's precomputed collision windows instead of
-# the exact polynomial test; k-induction: `tamodel prove --engine k-induction`
-ENGINE_NAMES = ("auto", "explicit", "z3", "search", "z3-linear", "k-induction")
+# the exact polynomial test; k-induction, prove-explicit, prove-invariant: `tamodel
+# prove --engine k-induction|explicit|invariant` (unbounded proofs)
+ENGINE_NAMES = ("auto", "explicit", "z3", "search", "z3-linear", "k-induction",
+                "prove-explicit", "prove-invariant")
+SAFETY = ("no_collision", "no_stuck", "in_free_space")
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,13 @@ CASES: tuple[Case, ...] = (
     Case("merge-2", "z3"),
     Case("merge-2", "z3-linear"),
     Case("follow-2", "k-induction", ("no_stuck",)),
+    Case("follow-2", "prove-invariant", SAFETY),
+    Case("merge-2", "prove-explicit", SAFETY),
+    Case("merge-2", "prove-invariant", SAFETY),
+    Case("thesis-working", "prove-explicit", SAFETY),
+    Case("thesis-working", "prove-invariant", SAFETY),
+    Case("thesis-nonworking", "prove-invariant", SAFETY),
+    Case("warehouse-10-aisles", "prove-invariant", SAFETY),
     Case("small-merge", "k-induction", ("no_collision",)),
     Case("small-merge-any", "auto"),
     Case("small-merge-any", "z3"),
@@ -115,10 +125,10 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
         from tamodel.engines.bmc import Bmc
 
         result = Bmc(system, props, collision="linear").run(None, timeout)
-    elif case.engine == "k-induction":
+    elif case.engine in ("k-induction", "prove-explicit", "prove-invariant"):
         from tamodel.engines.dispatch import prove
 
-        result = prove(system, props, timeout, engine="k-induction")
+        result = prove(system, props, timeout, engine=case.engine.removeprefix("prove-"))
     else:
         result = check(system, props, case.engine, timeout)
     if prof is not None:
@@ -185,7 +195,7 @@ def states_cell(row: dict[str, Any]) -> str:
 
 
 def solver_cell(row: dict[str, Any]) -> str:
-    if row.get("engine") not in ("z3", "k-induction") or not row.get("elapsed_s"):
+    if row.get("engine") not in ("z3", "k-induction", "invariant") or not row.get("elapsed_s"):
         return "-"
     share = 100 * row["solver_s"] / row["elapsed_s"]
     return f"{share:.0f}% ({row['solver_calls']})"

@@ -155,7 +155,11 @@ def cmd_prove(args: argparse.Namespace) -> int:
 
     started = time.monotonic()
     system, props = _setup(args)
-    result = prove(system, props, _budget(args, started), progress, args.engine)
+    try:
+        result = prove(system, props, _budget(args, started), progress, args.engine)
+    except EngineError as e:
+        print(f"tamodel: internal engine error (please report): {e}", file=sys.stderr)
+        return 3
     return _report(args, system, result, "prove")
 
 
@@ -180,12 +184,13 @@ def add_commands(sub: Any) -> None:
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bmc)
 
-    p = sub.add_parser("prove", help="unbounded proof of the scenario's properties (exhaustive)")
+    p = sub.add_parser("prove", help="unbounded proof of the scenario's properties")
     p.add_argument("scenario")
     p.add_argument("--property", action="append", choices=PROPERTIES)
-    p.add_argument("--engine", choices=PROVE_ENGINES, default="explicit",
-                   help="explicit: exhaustive state space (default); k-induction: Z3, "
-                   "experimental (finds counterexamples, rarely proves)")
+    p.add_argument("--engine", choices=PROVE_ENGINES, default="invariant",
+                   help="invariant: exhaustive state space, checked inductive in Z3 "
+                   "(default); explicit: the state space alone; k-induction: Z3 from an "
+                   "arbitrary state, experimental (finds counterexamples, rarely proves)")
     p.add_argument("--timeout", type=positive_float, default=300.0,
                    help="seconds for the whole command (default 300)")
     p.add_argument("--out", default="tamodel-out")

@@ -100,13 +100,18 @@ def check(system: RobotSystem, properties: Sequence[str], engine: str = "auto",
     return result
 
 
-PROVE_ENGINES = ("explicit", "k-induction")
+PROVE_ENGINES = ("invariant", "explicit", "k-induction")
 
 
 def prove(system: RobotSystem, properties: Sequence[str], timeout: float = 300.0,
-          progress: Callable[[str], None] | None = None, engine: str = "explicit") -> BmcResult:
-    """Unbounded proof: exhaustive exploration of the finite (clock-capped) state space,
-    or k-induction in Z3 for the safety properties it handles."""
+          progress: Callable[[str], None] | None = None, engine: str = "invariant") -> BmcResult:
+    """Unbounded proof over the finite (clock-capped) state space.
+
+    invariant (default): exhaustive exploration, then Z3 checks that the explored set
+    is an inductive invariant of the symbolic relation (tamodel.engines.invariant);
+    explicit: the exploration alone; k-induction: Z3 from an arbitrary state, for
+    the safety properties (finds counterexamples, rarely proves).
+    """
     say = progress or (lambda _m: None)
     if engine == "k-induction":
         from tamodel.engines.induction import PROVABLE, KInduction
@@ -122,6 +127,10 @@ def prove(system: RobotSystem, properties: Sequence[str], timeout: float = 300.0
     if initial_branching(system) > EXPLICIT_BRANCHING_LIMIT:
         say(f"warning: about {initial_branching(system):.2g} choice combinations; "
             "the proof will likely run out of time")
+    if engine == "invariant":
+        from tamodel.engines.invariant import InvariantProof
+
+        return InvariantProof(system, properties, say).run(timeout)
     return Explorer(system, properties, None, unbounded=True, progress=say).run(timeout)
 
 

@@ -65,12 +65,21 @@ class Explorer:
         self.now = self.cn.clock_slot["now"][0]
         self.cap = clock_cap(system)
         self.names = [p.name for p in system.network.processes]
+        # unbounded mode: keep every state a step can start from, flat (v + c + loc),
+        # for the invariant engine (tamodel.engines.invariant)
+        self.collect_states = False
+        self.states: set[tuple[int, ...]] = set()
 
     def key(self, s: State) -> tuple[object, ...]:
         if not self.unbounded:
             return (tuple(s.v), tuple(s.c), tuple(s.loc), s.time)
         clocks = tuple(0 if j == self.now else min(x, self.cap) for j, x in enumerate(s.c))
         return (tuple(s.v), clocks, tuple(s.loc))
+
+    def _flat(self, s: State) -> tuple[int, ...]:
+        v, c, loc = self.key(s)[:3]
+        assert isinstance(v, tuple) and isinstance(c, tuple) and isinstance(loc, tuple)
+        return v + c + loc
 
     def instant(self, s: State, path: _Path | None) -> list[tuple[State, _Path | None]]:
         """Every way the events due now can fire (a branch per select binding)."""
@@ -129,6 +138,9 @@ class Explorer:
             {} if self.unbounded and "no_livelock" in self.props else None)
         first_path: dict[tuple[object, ...], _Path | None] = {}
         stack: list[tuple[State, _Path | None, int]] = [(self.cn.initial(), None, 0)]
+        keep = self.collect_states and self.unbounded
+        if keep:
+            self.states.add(self._flat(self.cn.initial()))
         depth = 0
         stopped = ""
         truncated = False
@@ -155,6 +167,8 @@ class Explorer:
                                 "explicit")
                             open_props.remove(v.property)
                     if d is None or (not self.unbounded and end.time + d > self.horizon):
+                        if keep:  # a run's end: the symbolic relation stays in it
+                            self.states.add(self._flat(end))
                         continue
                     nxt = self.cn.delay(end, d)
                     key = self.key(nxt)
@@ -164,6 +178,8 @@ class Explorer:
                     if key in seen:
                         continue
                     seen.add(key)
+                    if keep:
+                        self.states.add(self._flat(nxt))
                     if max_depth is not None and k + 1 >= max_depth:
                         truncated = True
                         continue
@@ -203,6 +219,9 @@ class Explorer:
                 scope = "forever" if self.unbounded else "horizon"
                 what = ("proved: every reachable state explored" if self.unbounded else
                         f"proved for the horizon {self.horizon} ms (every run explored)")
+                if self.unbounded and name == "all_reach":
+                    what = ("proved without a time bound: every run ends with every robot "
+                            "DONE (bmc checks the horizon)")
                 verdicts[name] = PropertyVerdict(name, "proved" if self.unbounded else "holds",
                                                  depth, scope,
                                                  detail=f"{what}, {len(seen)} states")

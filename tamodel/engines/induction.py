@@ -17,8 +17,9 @@ For k = 0, 1, ... (pono's `kinduction.cpp` is the model):
 
 Status (docs/performance.md): the base case is quick, the step case is not — on
 follow-2 (48 reachable states) the k = 1 step query alone takes minutes, so this
-engine finds counterexamples but does not yet prove; `prove` uses the explicit
-engine by default. A Spacer (CHC) encoding of the same relation fared no better.
+engine finds counterexamples but does not yet prove. A Spacer (CHC) encoding of the
+same relation fared no better. `prove` by default strengthens the induction with
+the explored state space instead (tamodel.engines.invariant).
 """
 
 from __future__ import annotations
