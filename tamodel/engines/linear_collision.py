@@ -86,6 +86,7 @@ class LinearCollision:
 
     def __init__(self, system: RobotSystem, sn: SymbolicNetwork) -> None:
         self.system = system
+        self.sn = sn
         self.moves = [robot_moves(system, k) for k in range(system.n)]
         cn = sn.cn
         self.crossing_locs = []
@@ -112,6 +113,19 @@ class LinearCollision:
                     *(partial(compare, "==", self._var(s, name, k), value)
                       for name, value in (("tx", m.end[0]), ("ty", m.end[1]), ("tcross", m.ms))))
 
+    def _possible(self, s: SymState, name: str, k: int) -> frozenset[int] | None:
+        """The values robot k's variable can have in s (None: not known)."""
+        x = self._var(s, name, k)
+        return frozenset((x,)) if isinstance(x, int) else self.sn.values(x)
+
+    def _may(self, s: SymState, k: int, names: tuple[str, ...], values: tuple[int, ...]) -> bool:
+        """Robot k's variables `names` may have `values` in s."""
+        for nm, value in zip(names, values, strict=True):
+            possible = self._possible(s, nm, k)
+            if possible is not None and value not in possible:
+                return False
+        return True
+
     def _cell(self, s: SymState, k: int) -> Cell | None:
         x, y = self._var(s, "fx", k), self._var(s, "fy", k)
         return (x, y) if isinstance(x, int) and isinstance(y, int) else None
@@ -125,8 +139,11 @@ class LinearCollision:
             return [Move(start, end, int(ends[2]))] if end != start else []
         by_start, _ = self.moves[k]
         if start is not None:
-            return by_start.get(start, [])
-        return [m for ms in by_start.values() for m in ms]
+            moves = by_start.get(start, [])
+        else:
+            moves = [m for c, ms in by_start.items() if self._may(s, k, ("fx", "fy"), c)
+                     for m in ms]
+        return [m for m in moves if self._may(s, k, ("tx", "ty", "tcross"), (*m.end, m.ms))]
 
     def candidate_cells(self, s: SymState, k: int, near: Cell, reach: int) -> list[Cell]:
         """The cells within `reach` of `near` that robot k may stand in, in s."""
@@ -134,7 +151,8 @@ class LinearCollision:
         if here is not None:
             close = max(abs(here[0] - near[0]), abs(here[1] - near[1])) <= reach
             return [here] if close else []
-        return list(_around(near, reach, self.moves[k][1]))
+        return [c for c in _around(near, reach, self.moves[k][1])
+                if self._may(s, k, ("fx", "fy"), c)]
 
     def pair(self, s: SymState, delay: Val, a: int, b: int) -> Val:
         """Robots a and b collide during the delay after s (s: after the instant's events).
@@ -142,6 +160,8 @@ class LinearCollision:
         A quiescent delay (INF) leaves no crossing robot, so INF never opens a window.
         """
         d2 = self.system.collision_cells2[a][b]
+        if self.sn.apart(s, a, b, d2):
+            return 0
         reach = isqrt(int(d2)) + 1  # cells apart per axis beyond which nothing touches
         cross_a, cross_b = self.crossing(s, a), self.crossing(s, b)
         out: Val = 0
@@ -175,7 +195,8 @@ class LinearCollision:
                     out = lor(out, _all(cross_a, cross_b, partial(self._doing, s, a, ma),
                                         partial(self._doing, s, b, mb), inside))
         here = self._cell(s, a)
-        for ca in [here] if here is not None else sorted(self.moves[a][1]):
+        for ca in [here] if here is not None else sorted(
+                c for c in self.moves[a][1] if self._may(s, a, ("fx", "fy"), c)):
             for cb in self.candidate_cells(s, b, ca, reach):
                 if still_collides(_offset(ca, cb), d2):
                     out = lor(out, _all(lnot(cross_a), lnot(cross_b),

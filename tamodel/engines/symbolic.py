@@ -25,6 +25,7 @@ import operator
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from fractions import Fraction
 from functools import partial
 from typing import Any, TypeAlias
 
@@ -145,6 +146,9 @@ def lnot(a: Val) -> Val:
 
 
 MAX_LEAVES = 16
+# a table read at an index with at most this many possible values becomes a case split
+# over them; beyond it, an uninterpreted function with one axiom per entry
+MAX_TABLE_CASES = 512
 
 
 _LEAVES: dict[int, tuple[z3.ExprRef, int]] = {}
@@ -318,6 +322,10 @@ class SymbolicNetwork:
         self.constraints: list[z3.BoolRef] = []
         self.fresh = 0
         self.table_fns: dict[str, z3.FuncDeclRef] = {}
+        # possible values of solver variables (a declared range, or what a cut names),
+        # by term id, the term kept so the id is not reused: see table()
+        self.var_values: dict[int, tuple[z3.ExprRef, frozenset[int]]] = {}
+        self._values_memo: dict[int, tuple[z3.ExprRef, frozenset[int] | None]] = {}
         self.procs = self.net.processes
         self.args = [dict(p.args) for p in self.procs]
         self.edges: list[list[tuple[Edge, Expr, list[tuple[Var | Clock, Expr]]]]] = []
@@ -355,6 +363,8 @@ class SymbolicNetwork:
             self.constraints.append(x >= lo)
         if hi is not None:
             self.constraints.append(x <= hi)
+        if lo is not None and hi is not None and hi - lo < MAX_TABLE_CASES:
+            self.var_values[x.get_id()] = (x, frozenset(range(lo, hi + 1)))
         return x
 
     def choice(self, name: str, lo: int, hi: int) -> Val:
@@ -380,12 +390,55 @@ class SymbolicNetwork:
             return 0  # only ever read under a false guard (short-circuit in the interpreter)
         if _leaves(index):
             return self._table_cases(name, index)
+        self.check_deadline()
+        possible = self.values(index)
+        if possible is not None:
+            return _lookup_cases(values, index, possible)
         fn = self.table_fns.get(name)
         if fn is None:
             fn = z3.Function(f"T_{name}", z3.IntSort(), z3.IntSort())
             self.table_fns[name] = fn
             self.constraints.extend(fn(j) == x for j, x in enumerate(values))
         return fn(index)
+
+    def values(self, x: z3.ExprRef) -> frozenset[int] | None:
+        """A superset of the values x can take (None: unknown or over MAX_TABLE_CASES).
+
+        Measured on thesis-nonworking-noisy: reading route and visibility tables at
+        indices that depend on the scan phases through a full axiomatization (one
+        equation per entry, 290,000 in all) took 80 s before the first solver call;
+        the indices' possible values are few, so a case split over them replaces it.
+        """
+        hit = self._values_memo.get(x.get_id())
+        if hit is not None:
+            return hit[1]
+        out: frozenset[int] | None = None
+        if z3.is_int_value(x):
+            out = frozenset((int(x.as_long()),))
+        elif z3.is_const(x):
+            known = self.var_values.get(x.get_id())
+            out = known[1] if known else None
+        elif z3.is_app_of(x, z3.Z3_OP_ITE):
+            a, b = self.values(x.arg(1)), self.values(x.arg(2))
+            out = a | b if a is not None and b is not None else None
+        elif z3.is_app(x) and x.decl().kind() in _SET_OPS and x.num_args() >= 1:
+            parts = [self.values(x.arg(j)) for j in range(x.num_args())]
+            if all(p is not None for p in parts):
+                op = _SET_OPS[x.decl().kind()]
+                acc: frozenset[int] | None = parts[0]
+                for p in parts[1:]:
+                    assert acc is not None and p is not None
+                    if len(acc) * len(p) > MAX_TABLE_CASES * 8:
+                        acc = None
+                        break
+                    acc = frozenset(op(u, w) for u in acc for w in p)
+                if acc is not None and x.num_args() == 1:  # unary minus
+                    acc = frozenset(-u for u in acc)
+                out = acc
+        if out is not None and len(out) > MAX_TABLE_CASES:
+            out = None
+        self._values_memo[x.get_id()] = (x, out)
+        return out
 
     def _table_cases(self, name: str, index: z3.ExprRef) -> Val:
         if z3.is_int_value(index):
@@ -414,8 +467,12 @@ class SymbolicNetwork:
             _, where = self.slot(e, s, sels)
             if isinstance(where, tuple):
                 base, size, idx = where
-                out: Val = s.v[base + size - 1]
-                for j in range(size - 2, -1, -1):
+                possible = self.values(idx) if not _leaves(idx) else None
+                slots = sorted(j for j in possible if 0 <= j < size) if possible else []
+                if not slots:
+                    slots = list(range(size))
+                out: Val = s.v[base + slots[-1]]
+                for j in reversed(slots[:-1]):
                     out = ite(compare("==", idx, j), s.v[base + j], out)
                 return out
             return s.v[where]
@@ -533,6 +590,14 @@ class SymbolicNetwork:
         t.time = arith("+", s.time, dd)
         return t
 
+    def check_deadline(self) -> None:
+        """Raise OutOfTime past the deadline (between firings and table reads, so a
+        step that grows large still stops close to --timeout)."""
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            from tamodel.engines.bmc import OutOfTime
+
+            raise OutOfTime
+
     def step(self, s: SymState, k: int) -> StepResult:
         records: list[SelectRecord] = []
         order = self.cn.priority_order
@@ -542,10 +607,7 @@ class SymbolicNetwork:
                 s = self.fire_round(s, p, k, records)
                 if self.cut_every_firing:
                     s = self.cut(s, f"{k}.{p}.{self.fresh}")
-                if self.deadline is not None and time.monotonic() > self.deadline:
-                    from tamodel.engines.bmc import OutOfTime
-
-                    raise OutOfTime
+                self.check_deadline()
             if s is before or (s.concrete() and before.concrete() and _same(s, before)):
                 break
         unstable = self.enabled_any(s)
@@ -567,6 +629,8 @@ class SymbolicNetwork:
         m*|R|^2 < n*Q^2 for an end point, or m*(R0 x W)^2 < n*Q^2*|W|^2 inside.
         """
         d2 = self.system.collision_cells2[a][b]
+        if self.apart(a_state, a, b, d2):
+            return 0
         n, m = d2.numerator, d2.denominator
         xa0, ya0, da = self.point(a_state, a)
         xb0, yb0, db = self.point(a_state, b)
@@ -594,6 +658,32 @@ class SymbolicNetwork:
         inside = compare("<", arith("*", m, arith("*", cross, cross)),
                          arith("*", lim, norm2(wx, wy)))
         return ite(compare(">=", dot0, 0), at0, ite(compare("<=", dot1, 0), at1, inside))
+
+    def apart(self, s: SymState, a: int, b: int, d2: Fraction) -> bool:
+        """Robots a and b are too far apart to collide before their next event.
+
+        Over a delay a robot stays in the box of its `from` and `to` cells (it crosses
+        between them, or stands at `from`), and those cells do not change; when the
+        boxes spanned by every possible value are at least the collision distance
+        apart, the exact test (nonlinear once clocks and durations are symbolic) is
+        not needed. Measured on thesis-nonworking-noisy: the first step's collision
+        query, over ten pairs far apart at the start, got no answer from Z3 in 60 s.
+        """
+        boxes = []
+        for k in (a, b):
+            box = []
+            for names in (("fx", "tx"), ("fy", "ty")):
+                vals: set[int] = set()
+                for nm in names:
+                    x = s.v[self.cn.var_slot[nm][0] + k]
+                    got = frozenset((x,)) if isinstance(x, int) else self.values(x)
+                    if got is None:
+                        return False
+                    vals |= got
+                box.append((min(vals), max(vals)))
+            boxes.append(box)
+        gaps = [max(0, lb - ha, la - hb) for (la, ha), (lb, hb) in zip(*boxes, strict=True)]
+        return bool(sum(g * g for g in gaps) >= d2)
 
     def stuck(self, s: SymState, k: int) -> Val:
         rid = self.system.scenario.robots[k].id
@@ -646,7 +736,35 @@ class SymbolicNetwork:
             return x
         fresh = self.new_var(name)
         self.constraints.append(fresh == x)
+        possible = self.values(x)
+        if possible is not None:
+            self.var_values[fresh.get_id()] = (fresh, possible)
         return fresh
+
+
+_SET_OPS: dict[int, Callable[[int, int], int]] = {
+    z3.Z3_OP_ADD: operator.add, z3.Z3_OP_SUB: operator.sub, z3.Z3_OP_MUL: operator.mul,
+    z3.Z3_OP_UMINUS: operator.add,  # one argument: negated after the fold
+}
+
+
+def _lookup_cases(values: list[int] | tuple[int, ...], index: z3.ExprRef,
+                  possible: frozenset[int]) -> Val:
+    """values[index] as a case split over the possible indices, grouped by result.
+
+    An index outside the table reads 0, as the interpreter's short-circuit guarantees
+    it is only read under a false guard.
+    """
+    groups: dict[int, list[int]] = {}
+    for j in sorted(possible):
+        groups.setdefault(values[j] if 0 <= j < len(values) else 0, []).append(j)
+    if len(groups) == 1:
+        return next(iter(groups))
+    ordered = sorted(groups.items(), key=lambda kv: len(kv[1]))
+    out: Val = ordered[-1][0]  # the most common result is the default
+    for result, where in ordered[:-1]:
+        out = ite(z3.Or(*[index == j for j in where]), result, out)
+    return out
 
 
 def merge(c: Val, a: SymState, b: SymState) -> SymState:
