@@ -118,7 +118,7 @@ class Unrolling:
         return frame
 
     @staticmethod
-    def _flat(s: SymState) -> list[Val]:
+    def flat(s: SymState) -> list[Val]:
         return s.v + s.c + s.loc
 
     def bad(self, frame: Frame, name: str) -> Val:
@@ -135,7 +135,7 @@ class Unrolling:
     def distinct(self, i: int, j: int) -> z3.BoolRef:
         a, b = self.frames[i].start, self.frames[j].start
         return z3.Or(*[zb(compare("!=", x, y)) for x, y in
-                       zip(self._flat(a), self._flat(b), strict=True)
+                       zip(self.flat(a), self.flat(b), strict=True)
                        if not (isinstance(x, int) and isinstance(y, int))])
 
     def new_constraints(self) -> list[z3.BoolRef]:

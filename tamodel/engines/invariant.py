@@ -88,7 +88,7 @@ class InvariantProof:
                     verdicts[p] = PropertyVerdict(
                         p, "proved", 1, "forever",
                         detail=f"proved: the {len(states)} explored states are an inductive "
-                        f"invariant of the symbolic relation ({self.calls} z3 calls)")
+                        "invariant of the symbolic relation")
         return BmcResult(verdicts, explored.depth, self.system.horizon, False, "invariant",
                          self.calls, self.solver_s, time.monotonic() - t0, stopped,
                          {"states": len(states)})
@@ -100,7 +100,7 @@ class InvariantProof:
         u.sn.cut_every_firing = False  # the states are concrete: terms fold as in BMC
         u.sn.deadline = deadline
         nv, nc = len(u.cn.bounds), u.cn.n_clocks
-        if tuple(u._flat(u.capped(u.sn.initial()))) not in states:
+        if tuple(u.flat(u.capped(u.sn.initial()))) not in states:
             return dict.fromkeys(props, "the initial state is not among the explored ones")
         failed: dict[str, str] = {}
         last = time.monotonic()
@@ -111,23 +111,24 @@ class InvariantProof:
             cons = u.new_constraints()
             terms: dict[str, Val] = {p: settle(as_bool(u.bad(frame, p))) for p in props}
             terms["unstable"] = settle(as_bool(res.unstable))
-            terms["leaves the set"] = _outside(u._flat(frame.after), states)
+            terms["leaves the set"] = _outside(u.flat(frame.after), states)
             symbolic = [zb(t) for t in terms.values() if not isinstance(t, int)]
             if any(isinstance(t, int) and t for t in terms.values()) or (
                     symbolic and self._sat(cons + [z3.Or(*symbolic)], deadline)):
-                for what, term in terms.items():  # which check failed
-                    if isinstance(term, int) and not term or \
-                            not isinstance(term, int) and not self._sat(cons + [zb(term)],
-                                                                        deadline):
-                        continue
-                    why = f"explored state {n}: {_describe(what)}"
-                    for p in props if what in ("unstable", "leaves the set") else [what]:
-                        failed.setdefault(p, why)
+                for what, term in terms.items():  # something failed: which check
+                    if self._holds(term, cons, deadline):
+                        why = f"explored state {n}: {_describe(what)}"
+                        for p in props if what in ("unstable", "leaves the set") else [what]:
+                            failed.setdefault(p, why)
             if time.monotonic() - last > 2.0:
                 last = time.monotonic()
                 self.progress(f"invariant: {n + 1}/{len(states)} states checked, "
                               f"{self.calls} solver calls")
         return failed
+
+    def _holds(self, term: Val, cons: list[z3.BoolRef], deadline: float | None) -> bool:
+        """A bad-state term can be true (a constant, or satisfiable with the step)."""
+        return bool(term) if isinstance(term, int) else self._sat(cons + [zb(term)], deadline)
 
     def _sat(self, constraints: list[z3.BoolRef], deadline: float | None) -> bool:
         solver = z3.Solver()
@@ -148,11 +149,11 @@ class InvariantProof:
 
 def _outside(flat: Sequence[Val], states: set[StateKey]) -> Val:
     """A term true iff the (partly symbolic) state `flat` is none of `states`."""
-    fixed = [(j, x) for j, x in enumerate(flat) if isinstance(x, int)]
     free = [(j, x) for j, x in enumerate(flat) if not isinstance(x, int)]
-    candidates = [s for s in states if all(s[j] == x for j, x in fixed)]
     if not free:
-        return int(not candidates)
+        return int(tuple(flat) not in states)
+    fixed = [(j, x) for j, x in enumerate(flat) if isinstance(x, int)]
+    candidates = [s for s in states if all(s[j] == x for j, x in fixed)]
     if not candidates:
         return 1
     return z3.Not(z3.Or(*[z3.And(*[x == s[j] for j, x in free]) for s in candidates]))
