@@ -14,6 +14,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -402,3 +403,15 @@ def test_timeout_is_unknown_verdict(tmp_path: Path) -> None:
     assert data["properties"]["no_stuck"]["verdict"] == "unknown"
     assert data["stopped"] == "timeout"
     assert data["elapsed_s"] < 3 + 5  # the engine's own clock: the deadline is honoured
+
+
+def test_prove_stops_at_the_timeout_inside_one_wide_instant(tmp_path: Path) -> None:
+    """The noisy case's first instant alone has every phase vector as a branch: the
+    exploration must stop inside it (it ran on for over 10 minutes before)."""
+    started = time.monotonic()
+    result = tamodel("prove", "scenarios/thesis-nonworking-noisy.yaml", "--timeout", "8",
+                     "--json", "--out", tmp_path)
+    data = ok_json(result, code=3)
+    assert data["stopped"] == "timeout"
+    assert {v["verdict"] for v in data["properties"].values()} == {"unknown"}
+    assert time.monotonic() - started < 8 + 10  # interpreter start-up and model build

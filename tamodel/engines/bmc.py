@@ -26,6 +26,7 @@ from tamodel.engines.linear_collision import LinearCollision
 from tamodel.engines.results import (
     BmcResult,
     EngineError,
+    OutOfTime,
     PropertyVerdict,
     replay_counterexample,
 )
@@ -46,10 +47,6 @@ from tamodel.engines.symbolic import (
 )
 from tamodel.system import RobotSystem
 from tamodel.trace import Choice
-
-
-class OutOfTime(Exception):
-    """The deadline passed while building a step (term building has no solver timeout)."""
 
 
 class Bmc:

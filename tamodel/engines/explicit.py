@@ -20,7 +20,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from tamodel.engines.results import BmcResult, PropertyVerdict, replay_counterexample
+from tamodel.engines.results import BmcResult, OutOfTime, PropertyVerdict, replay_counterexample
 from tamodel.model.compiled import CompiledNetwork, ModelError, State
 from tamodel.properties import PropertyChecker, Violation
 from tamodel.simulate import MAX_EVENTS_PER_INSTANT
@@ -68,6 +68,7 @@ class Explorer:
         # unbounded mode: keep every state a step can start from, flat (v + c + loc),
         # for the invariant engine (tamodel.engines.invariant)
         self.collect_states = False
+        self.deadline: float | None = None  # set by run()
         self.states: set[tuple[int, ...]] = set()
 
     def key(self, s: State) -> tuple[object, ...]:
@@ -85,8 +86,11 @@ class Explorer:
         """Every way the events due now can fire (a branch per select binding)."""
         cn = self.cn
         work = [(s, path)]
-        out = []
+        out: list[tuple[State, _Path | None]] = []
         while work:
+            if self.deadline is not None and len(out) % 1024 == 0 and \
+                    time.monotonic() > self.deadline:
+                raise OutOfTime  # one instant can have 10^5 branches (every phase vector)
             st, p = work.pop()
             for _ in range(MAX_EVENTS_PER_INSTANT):
                 nxt = cn.next_process(st)
@@ -130,6 +134,7 @@ class Explorer:
         """Explore every choice; with max_depth, instants beyond it are not expanded."""
         t0 = time.monotonic()
         deadline = t0 + timeout if timeout else None
+        self.deadline = deadline
         open_props = list(self.props)
         verdicts: dict[str, PropertyVerdict] = {}
         seen: set[tuple[object, ...]] = set()
@@ -197,6 +202,8 @@ class Explorer:
                     break
         except KeyboardInterrupt:
             stopped = "interrupted"
+        except OutOfTime:
+            stopped = "timeout"
         covered = not stack and not stopped
         if graph is not None and covered and "no_livelock" in open_props:
             cycle = _cycle(graph)

@@ -30,10 +30,15 @@ from dataclasses import dataclass
 
 import z3
 
-from tamodel.engines.bmc import OutOfTime
 from tamodel.engines.explicit import clock_cap
 from tamodel.engines.linear_collision import LinearCollision
-from tamodel.engines.results import BmcResult, EngineError, PropertyVerdict, replay_counterexample
+from tamodel.engines.results import (
+    BmcResult,
+    EngineError,
+    OutOfTime,
+    PropertyVerdict,
+    replay_counterexample,
+)
 from tamodel.engines.symbolic import (
     StepResult,
     SymbolicNetwork,

@@ -33,10 +33,9 @@ from collections.abc import Callable, Sequence
 
 import z3
 
-from tamodel.engines.bmc import OutOfTime
 from tamodel.engines.explicit import Explorer
 from tamodel.engines.induction import PROVABLE, Frame, Unrolling
-from tamodel.engines.results import BmcResult, PropertyVerdict
+from tamodel.engines.results import BmcResult, OutOfTime, PropertyVerdict
 from tamodel.engines.symbolic import SymState, Val, as_bool, settle, zb
 from tamodel.system import RobotSystem
 

@@ -15,6 +15,11 @@ class EngineError(Exception):
     """The engine disagrees with the interpreter: a bug in tamodel, never bad input."""
 
 
+class OutOfTime(Exception):
+    """The deadline passed inside an engine's own work (building terms, enumerating one
+    instant's branches), where no solver timeout applies."""
+
+
 @dataclass
 class PropertyVerdict:
     name: str

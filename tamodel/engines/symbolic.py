@@ -594,7 +594,7 @@ class SymbolicNetwork:
         """Raise OutOfTime past the deadline (between firings and table reads, so a
         step that grows large still stops close to --timeout)."""
         if self.deadline is not None and time.monotonic() > self.deadline:
-            from tamodel.engines.bmc import OutOfTime
+            from tamodel.engines.results import OutOfTime
 
             raise OutOfTime
 
