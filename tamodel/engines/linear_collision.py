@@ -162,6 +162,7 @@ class LinearCollision:
         d2 = self.system.collision_cells2[a][b]
         if self.sn.apart(s, a, b, d2):
             return 0
+        self.sn.check_deadline()  # the candidate products below can be large
         reach = isqrt(int(d2)) + 1  # cells apart per axis beyond which nothing touches
         cross_a, cross_b = self.crossing(s, a), self.crossing(s, b)
         out: Val = 0
@@ -170,6 +171,7 @@ class LinearCollision:
                 continue
             mc = s.c[self.mc + mover]
             for m in self.candidate_moves(s, mover):
+                self.sn.check_deadline()
                 for cell in self.candidate_cells(s, still, m.start, reach):
                     w = still_window(_step(m), m.ms, _offset(m.start, cell), d2)
                     if w is None:
@@ -183,6 +185,7 @@ class LinearCollision:
             diff = arith("-", s.c[self.mc + a], s.c[self.mc + b])
             moves_b = self.candidate_moves(s, b)
             for ma in self.candidate_moves(s, a):
+                self.sn.check_deadline()
                 for mb in moves_b:
                     e = _offset(ma.start, mb.start)
                     if max(abs(e[0]), abs(e[1])) > reach + 1:

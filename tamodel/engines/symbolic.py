@@ -326,6 +326,7 @@ class SymbolicNetwork:
         # by term id, the term kept so the id is not reused: see table()
         self.var_values: dict[int, tuple[z3.ExprRef, frozenset[int]]] = {}
         self._values_memo: dict[int, tuple[z3.ExprRef, frozenset[int] | None]] = {}
+        self._truth_memo: dict[int, tuple[z3.ExprRef, bool | None]] = {}
         self.procs = self.net.processes
         self.args = [dict(p.args) for p in self.procs]
         self.edges: list[list[tuple[Edge, Expr, list[tuple[Var | Clock, Expr]]]]] = []
@@ -419,8 +420,12 @@ class SymbolicNetwork:
             known = self.var_values.get(x.get_id())
             out = known[1] if known else None
         elif z3.is_app_of(x, z3.Z3_OP_ITE):
-            a, b = self.values(x.arg(1)), self.values(x.arg(2))
-            out = a | b if a is not None and b is not None else None
+            known = self.truth(x.arg(0))
+            if known is not None:
+                out = self.values(x.arg(1) if known else x.arg(2))
+            else:
+                a, b = self.values(x.arg(1)), self.values(x.arg(2))
+                out = a | b if a is not None and b is not None else None
         elif z3.is_app(x) and x.decl().kind() in _SET_OPS and x.num_args() >= 1:
             parts = [self.values(x.arg(j)) for j in range(x.num_args())]
             if all(p is not None for p in parts):
@@ -439,6 +444,37 @@ class SymbolicNetwork:
             out = None
         self._values_memo[x.get_id()] = (x, out)
         return out
+
+    def truth(self, c: z3.ExprRef) -> bool | None:
+        """c's value when the value sets decide it (a comparison that every possible
+        value satisfies, or none does), else None. Sharpens the sets of ITEs."""
+        hit = self._truth_memo.get(c.get_id())
+        if hit is not None:
+            return hit[1]
+        out = self._truth(c)
+        self._truth_memo[c.get_id()] = (c, out)
+        return out
+
+    def _truth(self, c: z3.ExprRef) -> bool | None:
+        if z3.is_true(c) or z3.is_false(c):
+            return z3.is_true(c)
+        if z3.is_not(c):
+            t = self.truth(c.arg(0))
+            return None if t is None else not t
+        if z3.is_and(c) or z3.is_or(c):
+            parts = [self.truth(c.arg(j)) for j in range(c.num_args())]
+            decisive = z3.is_or(c)  # a true disjunct decides an Or, a false conjunct an And
+            if decisive in parts:
+                return decisive
+            return None if None in parts else not decisive
+        op = _COMPARE_OPS.get(c.decl().kind()) if z3.is_app(c) and c.num_args() == 2 else None
+        if op is None or not z3.is_int(c.arg(0)):
+            return None
+        a, b = self.values(c.arg(0)), self.values(c.arg(1))
+        if a is None or b is None or len(a) * len(b) > MAX_TABLE_CASES * 8:
+            return None
+        seen = {op(u, w) for u in a for w in b}
+        return seen.pop() if len(seen) == 1 else None
 
     def _table_cases(self, name: str, index: z3.ExprRef) -> Val:
         if z3.is_int_value(index):
@@ -742,6 +778,10 @@ class SymbolicNetwork:
         return fresh
 
 
+_COMPARE_OPS: dict[int, Callable[[int, int], bool]] = {
+    z3.Z3_OP_EQ: operator.eq, z3.Z3_OP_LE: operator.le, z3.Z3_OP_LT: operator.lt,
+    z3.Z3_OP_GE: operator.ge, z3.Z3_OP_GT: operator.gt,
+}
 _SET_OPS: dict[int, Callable[[int, int], int]] = {
     z3.Z3_OP_ADD: operator.add, z3.Z3_OP_SUB: operator.sub, z3.Z3_OP_MUL: operator.mul,
     z3.Z3_OP_UMINUS: operator.add,  # one argument: negated after the fold
