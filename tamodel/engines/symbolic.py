@@ -420,9 +420,9 @@ class SymbolicNetwork:
             known = self.var_values.get(x.get_id())
             out = known[1] if known else None
         elif z3.is_app_of(x, z3.Z3_OP_ITE):
-            known = self.truth(x.arg(0))
-            if known is not None:
-                out = self.values(x.arg(1) if known else x.arg(2))
+            decided = self.truth(x.arg(0))
+            if decided is not None:
+                out = self.values(x.arg(1) if decided else x.arg(2))
             else:
                 a, b = self.values(x.arg(1)), self.values(x.arg(2))
                 out = a | b if a is not None and b is not None else None
@@ -457,13 +457,13 @@ class SymbolicNetwork:
 
     def _truth(self, c: z3.ExprRef) -> bool | None:
         if z3.is_true(c) or z3.is_false(c):
-            return z3.is_true(c)
+            return bool(z3.is_true(c))
         if z3.is_not(c):
             t = self.truth(c.arg(0))
             return None if t is None else not t
         if z3.is_and(c) or z3.is_or(c):
             parts = [self.truth(c.arg(j)) for j in range(c.num_args())]
-            decisive = z3.is_or(c)  # a true disjunct decides an Or, a false conjunct an And
+            decisive = bool(z3.is_or(c))  # a true disjunct decides an Or, a false conjunct an And
             if decisive in parts:
                 return decisive
             return None if None in parts else not decisive
