@@ -88,9 +88,11 @@ class Explorer:
         work = [(s, path)]
         out: list[tuple[State, _Path | None]] = []
         while work:
+            # each pass ends one branch (appends to out); one instant can have 10^5 of
+            # them (every phase vector), so look at the clock every 1024
             if self.deadline is not None and len(out) % 1024 == 0 and \
                     time.monotonic() > self.deadline:
-                raise OutOfTime  # one instant can have 10^5 branches (every phase vector)
+                raise OutOfTime
             st, p = work.pop()
             for _ in range(MAX_EVENTS_PER_INSTANT):
                 nxt = cn.next_process(st)

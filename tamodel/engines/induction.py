@@ -186,14 +186,34 @@ def counterexample(system: RobotSystem, name: str, depth: int, choices: list[Cho
                                  max(system.horizon, end + 1), engine)
 
 
-class KInduction:
+class FreshQueries:
+    """Solver queries each given a new solver, counted and timed, under one deadline."""
+
+    calls = 0
+    solver_s = 0.0
+
+    def solve(self, solver: z3.Solver, constraints: list[z3.BoolRef],
+              deadline: float | None) -> z3.CheckSatResult | None:
+        """sat or unsat; None when the deadline has passed or Z3 answers unknown."""
+        if deadline is not None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            solver.set("timeout", max(1, int(left * 1000)))
+        solver.add(*constraints)
+        self.calls += 1
+        t = time.perf_counter()
+        r = solver.check()
+        self.solver_s += time.perf_counter() - t
+        return None if r == z3.unknown else r
+
+
+class KInduction(FreshQueries):
     def __init__(self, system: RobotSystem, properties: Sequence[str],
                  progress: Callable[[str], None] | None = None) -> None:
         self.system = system
         self.props = [p for p in properties if p in PROVABLE]
         self.progress = progress or (lambda _m: None)
-        self.calls = 0
-        self.solver_s = 0.0
 
     def run(self, timeout: float | None = None, max_k: int = 10**6) -> BmcResult:
         t0 = time.monotonic()
@@ -227,18 +247,7 @@ class KInduction:
         arbitrary-state query took over 20 s incrementally and 0.4 s with the tactic.
         """
         solver = z3.Tactic("qflia").solver()
-        if deadline is not None:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return None, None
-            solver.set("timeout", max(1, int(left * 1000)))
-        solver.add(*constraints)
-        self.calls += 1
-        t = time.perf_counter()
-        r = solver.check()
-        self.solver_s += time.perf_counter() - t
-        if r == z3.unknown:
-            return None, None
+        r = self.solve(solver, constraints, deadline)
         return r, solver.model() if r == z3.sat else None
 
     def _attempt(self, props: list[str], deadline: float | None,
@@ -288,4 +297,4 @@ class KInduction:
         return {}, k, "k limit"
 
 
-__all__ = ["PROVABLE", "KInduction", "Unrolling"]
+__all__ = ["PROVABLE", "FreshQueries", "KInduction", "Unrolling"]

@@ -34,7 +34,7 @@ from collections.abc import Callable, Sequence
 import z3
 
 from tamodel.engines.explicit import Explorer
-from tamodel.engines.induction import PROVABLE, Frame, Unrolling
+from tamodel.engines.induction import PROVABLE, Frame, FreshQueries, Unrolling
 from tamodel.engines.results import BmcResult, OutOfTime, PropertyVerdict
 from tamodel.engines.symbolic import SymState, Val, as_bool, settle, zb
 from tamodel.system import RobotSystem
@@ -42,7 +42,7 @@ from tamodel.system import RobotSystem
 StateKey = tuple[int, ...]
 
 
-class InvariantProof:
+class InvariantProof(FreshQueries):
     """Explore every state, then have Z3 check that the set is closed and safe."""
 
     def __init__(self, system: RobotSystem, properties: Sequence[str],
@@ -50,8 +50,6 @@ class InvariantProof:
         self.system = system
         self.props = list(properties)
         self.progress = progress or (lambda _m: None)
-        self.calls = 0
-        self.solver_s = 0.0
 
     def run(self, timeout: float | None = None) -> BmcResult:
         """Explore; certify the safety properties in z3; the others keep the explorer's verdict.
@@ -130,18 +128,8 @@ class InvariantProof:
         return bool(term) if isinstance(term, int) else self._sat(cons + [zb(term)], deadline)
 
     def _sat(self, constraints: list[z3.BoolRef], deadline: float | None) -> bool:
-        solver = z3.Solver()
-        if deadline is not None:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise OutOfTime
-            solver.set("timeout", max(1, int(left * 1000)))
-        solver.add(*constraints)
-        self.calls += 1
-        t = time.perf_counter()
-        r = solver.check()
-        self.solver_s += time.perf_counter() - t
-        if r == z3.unknown:
+        r = self.solve(z3.Solver(), constraints, deadline)
+        if r is None:
             raise OutOfTime
         return bool(r == z3.sat)
 

@@ -113,15 +113,10 @@ class LinearCollision:
                     *(partial(compare, "==", self._var(s, name, k), value)
                       for name, value in (("tx", m.end[0]), ("ty", m.end[1]), ("tcross", m.ms))))
 
-    def _possible(self, s: SymState, name: str, k: int) -> frozenset[int] | None:
-        """The values robot k's variable can have in s (None: not known)."""
-        x = self._var(s, name, k)
-        return frozenset((x,)) if isinstance(x, int) else self.sn.values(x)
-
     def _may(self, s: SymState, k: int, names: tuple[str, ...], values: tuple[int, ...]) -> bool:
         """Robot k's variables `names` may have `values` in s."""
         for nm, value in zip(names, values, strict=True):
-            possible = self._possible(s, nm, k)
+            possible = self.sn.values(self._var(s, nm, k))
             if possible is not None and value not in possible:
                 return False
         return True

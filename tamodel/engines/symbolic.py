@@ -402,7 +402,7 @@ class SymbolicNetwork:
             self.constraints.extend(fn(j) == x for j, x in enumerate(values))
         return fn(index)
 
-    def values(self, x: z3.ExprRef) -> frozenset[int] | None:
+    def values(self, x: Val) -> frozenset[int] | None:
         """A superset of the values x can take (None: unknown or over MAX_TABLE_CASES).
 
         Measured on thesis-nonworking-noisy: reading route and visibility tables at
@@ -410,6 +410,8 @@ class SymbolicNetwork:
         equation per entry, 290,000 in all) took 80 s before the first solver call;
         the indices' possible values are few, so a case split over them replaces it.
         """
+        if isinstance(x, int):
+            return frozenset((x,))
         hit = self._values_memo.get(x.get_id())
         if hit is not None:
             return hit[1]
@@ -711,8 +713,7 @@ class SymbolicNetwork:
             for names in (("fx", "tx"), ("fy", "ty")):
                 vals: set[int] = set()
                 for nm in names:
-                    x = s.v[self.cn.var_slot[nm][0] + k]
-                    got = frozenset((x,)) if isinstance(x, int) else self.values(x)
+                    got = self.values(s.v[self.cn.var_slot[nm][0] + k])
                     if got is None:
                         return False
                     vals |= got
