@@ -126,13 +126,13 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
     if case.engine == "z3-linear":
         from tamodel.engines.bmc import Bmc
 
-        result = Bmc(system, props, collision="linear").run(None, timeout)
+        result = Bmc(system.model, props, collision="linear").run(None, timeout)
     elif case.engine in ("k-induction", "prove-explicit", "prove-invariant"):
         from tamodel.engines.dispatch import prove
 
-        result = prove(system, props, timeout, engine=case.engine.removeprefix("prove-"))
+        result = prove(system.model, props, timeout, engine=case.engine.removeprefix("prove-"))
     else:
-        result = check(system, props, case.engine, timeout)
+        result = check(system.model, props, case.engine, timeout)
     if prof is not None:
         prof.disable()
     wall = time.perf_counter() - t1

@@ -218,7 +218,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     sc = load_checked_scenario(scenario_path)
     progress("building the model network")
     system = build_system(sc)
-    interp = Interpreter(system)
+    interp = Interpreter(system.model)
     replayed = None
     if args.replay:
         replayed = load_trace(Path(args.replay))

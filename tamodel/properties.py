@@ -11,13 +11,15 @@ checked at the horizon; no_livelock by a repeated state (a lasso).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Collection
 from dataclasses import dataclass
 from fractions import Fraction
+from math import isqrt
 
+from tamodel.collision_windows import crossing_deltas, still_collides, still_window
 from tamodel.model.compiled import CompiledNetwork, State
-from tamodel.model.expr import And
-from tamodel.system import RobotSystem, controller_in, in_free_space_expr, position_exprs
+from tamodel.model.expr import And, Const, Var
+from tamodel.model.model import BadState, Deadline, Model, NoCollision
 
 Point = tuple[Fraction, Fraction]
 
@@ -76,63 +78,112 @@ def first_entry(r0: Point, r1: Point, d2: Fraction) -> float:
 
 
 class PropertyChecker:
-    """Compiled property expressions for one system, applied to concrete states."""
+    """A model's properties compiled for concrete states (the interpreter and explicit engine).
 
-    def __init__(self, system: RobotSystem, cn: CompiledNetwork) -> None:
-        self.system = system
+    Collisions are decided in two stages. The integer windows of DESIGN §7
+    (`tamodel.collision_windows`, memoized per geometry) say for a pair whether its
+    two current motions can bring it within the collision distance at all: robots
+    many cells apart, or standing, or passing outside the window, are answered by
+    integer comparisons. Only a pair that a window flags gets the exact rational
+    segment test, which also gives the contact time, distance and kind for the report.
+    """
+
+    def __init__(self, model: Model, cn: CompiledNetwork) -> None:
+        self.model = model
         self.cn = cn
-        robots = system.scenario.robots
-        self.ids = [r.id for r in robots]
-        self.pos: list[tuple[Callable[..., int], Callable[..., int], Callable[..., int]]] = []
-        for k, r in enumerate(robots):
-            x, y, d = position_exprs(k, r.id)
-            self.pos.append((cn.function(x), cn.function(y), cn.function(d)))
-        width = system.scenario.map.width
-        self.free = [cn.function(in_free_space_expr(k, width)) for k in range(len(robots))]
-        self.stuck = [cn.function(controller_in(r.id, "Stuck")) for r in robots]
-        self.done = [cn.function(controller_in(r.id, "Done")) for r in robots]
-        self.all_done = cn.function(And(*(controller_in(r.id, "Done") for r in robots)))
-        self.res = system.scenario.map.resolution
+        self.ids = list(model.robot_ids)
+        self.bad_states = [
+            (p.name, [(c.robot, c.message, cn.function(c.bad), cn.function(c.cell[0]),
+                       cn.function(c.cell[1])) for c in p.cases])
+            for p in model.properties if isinstance(p, BadState)]
+        goal = next(p for p in model.properties if isinstance(p, Deadline))
+        self.done = [cn.function(g) for g in goal.goal]
+        self.all_done = cn.function(And(*goal.goal))
+        self.collisions = next(p for p in model.properties if isinstance(p, NoCollision))
+        bodies = self.collisions.bodies
+        self.pos = [tuple(cn.function(e) for e in b.position()) for b in bodies]
+        self.crossing = [cn.function(b.crossing) for b in bodies]
+        # per robot: the state slots of its source x, y, target x, y and crossing time
+        self.slots = [tuple(cn.var_slot[v.name][0] + _const_index(v)
+                            for v in (*b.source, *b.target, b.duration)) for b in bodies]
+        self.clock = [cn.clock_index(b.clock) for b in bodies]
+        self.d2 = self.collisions.distance2
+        # beyond this many cells apart along an axis (plus one for two crossings) no
+        # pair can touch: the windows' own reach
+        self.reach = [[isqrt(int(d)) + 1 for d in row] for row in self.d2]
+        self.res = self.collisions.resolution
 
     def position(self, s: State, k: int) -> Point:
         fx, fy, fd = self.pos[k]
         d = fd(s.v, s.c, s.loc)
         return Fraction(fx(s.v, s.c, s.loc), d), Fraction(fy(s.v, s.c, s.loc), d)
 
-    def state_violations(self, s: State) -> list[Violation]:
+    def state_violations(self, s: State, names: Collection[str] | None = None) -> list[Violation]:
+        """Bad states of s, robot by robot (in robot order, as reports list them)."""
         out = []
-        for k, rid in enumerate(self.ids):
-            if self.stuck[k](s.v, s.c, s.loc):
-                out.append(Violation("no_stuck", s.time, (rid,), f"{rid} is STUCK",
-                                     cells=(self._cell(s, k),)))
-            if not self.free[k](s.v, s.c, s.loc):
-                out.append(Violation("in_free_space", s.time, (rid,),
-                                     f"{rid} occupies a non-free map cell",
-                                     cells=(self._cell(s, k),)))
+        cases = [(name, c) for name, cs in self.bad_states
+                 if names is None or name in names for c in cs]
+        order = {rid: j for j, rid in enumerate(self.ids)}
+        cases.sort(key=lambda nc: order[nc[1][0]])
+        for name, (rid, message, bad, cx, cy) in cases:
+            if bad(s.v, s.c, s.loc):
+                out.append(Violation(name, s.time, (rid,), message,
+                                     cells=((cx(s.v, s.c, s.loc), cy(s.v, s.c, s.loc)),)))
         return out
 
     def _cell(self, s: State, k: int) -> tuple[int, int]:
-        return (self.cn.read(s, "fx", k), self.cn.read(s, "fy", k))
+        return (s.v[self.slots[k][0]], s.v[self.slots[k][1]])
+
+    def may_collide(self, s: State, delay: int, a: int, b: int) -> bool:
+        """The windows' answer: can a and b come too close in the delay after s?
+
+        Exact for a standing pair and for a robot crossing past a standing one; for two
+        crossing robots it answers for their whole overlap (the exact test then decides
+        this delay), so it never misses a collision.
+        """
+        v = s.v
+        sa, sb = self.slots[a], self.slots[b]
+        e = (v[sb[0]] - v[sa[0]], v[sb[1]] - v[sa[1]])
+        reach = self.reach[a][b]
+        if abs(e[0]) > reach + 1 or abs(e[1]) > reach + 1:
+            return False
+        d2 = self.d2[a][b]
+        cross_a = self.crossing[a](s.v, s.c, s.loc)
+        cross_b = self.crossing[b](s.v, s.c, s.loc)
+        if not cross_a and not cross_b:
+            return still_collides(e, d2)
+        if cross_a and cross_b:
+            ua = (v[sa[2]] - v[sa[0]], v[sa[3]] - v[sa[1]])
+            ub = (v[sb[2]] - v[sb[0]], v[sb[3]] - v[sb[1]])
+            diff = s.c[self.clock[a]] - s.c[self.clock[b]]
+            spans = crossing_deltas(ua, v[sa[4]], ub, v[sb[4]], e, d2)
+            return any(lo <= diff <= hi for lo, hi in spans)
+        mover, sm, offset = (a, sa, e) if cross_a else (b, sb, (-e[0], -e[1]))
+        u = (v[sm[2]] - v[sm[0]], v[sm[3]] - v[sm[1]])
+        w = still_window(u, v[sm[4]], offset, d2)
+        c = s.c[self.clock[mover]]
+        return w is not None and c <= w[1] and c + delay >= w[0]
 
     def collision(self, s: State, delay: int) -> Violation | None:
         """The first pair whose centres come closer than the collision distance in [t, t+delay]."""
+        n = len(self.ids)
+        flagged = [(a, b) for a in range(n) for b in range(a + 1, n)
+                   if self.may_collide(s, delay, a, b)]
+        if not flagged:
+            return None
         end = self.cn.delay(s, delay)
-        p0 = [self.position(s, k) for k in range(len(self.ids))]
-        p1 = [self.position(end, k) for k in range(len(self.ids))]
         found: tuple[float, int, int, Fraction] | None = None
-        d2s = self.system.collision_cells2
-        for a in range(len(self.ids)):
-            for b in range(a + 1, len(self.ids)):
-                d2 = d2s[a][b]
-                r0 = (p0[a][0] - p0[b][0], p0[a][1] - p0[b][1])
-                r1 = (p1[a][0] - p1[b][0], p1[a][1] - p1[b][1])
-                if _far(r0, r1, d2):
-                    continue
-                _, dist2 = closest_approach(r0, r1)
-                if dist2 < d2:
-                    u = first_entry(r0, r1, d2)
-                    if found is None or u < found[0]:
-                        found = (u, a, b, dist2)
+        for a, b in flagged:
+            d2 = self.d2[a][b]
+            pa0, pb0 = self.position(s, a), self.position(s, b)
+            pa1, pb1 = self.position(end, a), self.position(end, b)
+            r0 = (pa0[0] - pb0[0], pa0[1] - pb0[1])
+            r1 = (pa1[0] - pb1[0], pa1[1] - pb1[1])
+            _, dist2 = closest_approach(r0, r1)
+            if dist2 < d2:
+                u = first_entry(r0, r1, d2)
+                if found is None or u < found[0]:
+                    found = (u, a, b, dist2)
         if found is None:
             return None
         u, a, b, dist2 = found
@@ -142,7 +193,7 @@ class PropertyChecker:
             int(t_exact),
             (self.ids[a], self.ids[b]),
             f"{self.ids[a]} and {self.ids[b]} come {float(dist2) ** 0.5 * self.res:.3f} m apart "
-            f"(limit {float(d2s[a][b]) ** 0.5 * self.res:.3f} m)",
+            f"(limit {float(self.d2[a][b]) ** 0.5 * self.res:.3f} m)",
             kind=self.collision_kind(s, end, a, b),
             cells=(self._cell(s, a), self._cell(s, b)),
             distance_m=float(dist2) ** 0.5 * self.res,
@@ -165,19 +216,17 @@ class PropertyChecker:
             rel = _sub(self.position(s, b), self.position(s, a))
             along = rel[0] * va[1] - rel[1] * va[0]
             return "rear-end" if along == 0 else "side"
-        tx, ty = self.cn.read(s, "tx", a), self.cn.read(s, "ty", a)
-        if (tx, ty) == (self.cn.read(s, "tx", b), self.cn.read(s, "ty", b)):
+        ta, tb = self.slots[a], self.slots[b]
+        if (s.v[ta[2]], s.v[ta[3]]) == (s.v[tb[2]], s.v[tb[3]]):
             return "crossing/merge (same target cell)"
         return "crossing/merge"
 
 
+def _const_index(v: Var) -> int:
+    """The element a body's variable names (bodies name one robot's element)."""
+    assert isinstance(v.index, Const), v
+    return v.index.value
+
+
 def _sub(p: Point, q: Point) -> Point:
     return (p[0] - q[0], p[1] - q[1])
-
-
-def _far(r0: Point, r1: Point, d2: Fraction) -> bool:
-    """Cheap float pre-filter: the segment's bounding box is clear of the disc (with slack)."""
-    lim = math.sqrt(float(d2)) + 1e-6
-    x0, x1 = sorted((float(r0[0]), float(r1[0])))
-    y0, y1 = sorted((float(r0[1]), float(r1[1])))
-    return x0 > lim or x1 < -lim or y0 > lim or y1 < -lim

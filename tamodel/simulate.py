@@ -15,13 +15,10 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from tamodel.model.compiled import CompiledEdge, CompiledNetwork, ModelError, State
+from tamodel.model.compiled import CompiledEdge, ModelError, Options, State
+from tamodel.model.model import Model, NoCycle
 from tamodel.properties import PropertyChecker, Violation
-from tamodel.scenario import PROPERTIES
-from tamodel.system import CONTROLLER, CONTROLLER_MODE, MOVER, RobotSystem, process_name
 from tamodel.trace import Choice, Event, Step, Trace
-
-MAX_EVENTS_PER_INSTANT = 10_000
 
 
 class Chooser(Protocol):
@@ -108,44 +105,48 @@ class Run:
 
 
 class Interpreter:
-    """Runs a RobotSystem's network; one instance can run many times."""
+    """Runs a model's network; one instance can run many times."""
 
-    def __init__(self, system: RobotSystem) -> None:
-        self.system = system
-        self.cn = CompiledNetwork(system.network)
-        self.props = PropertyChecker(system, self.cn)
-        self.ids = [r.id for r in system.scenario.robots]
-        self.robot_of = {p.name: self.ids[dict(p.args)["i"]] for p in system.network.processes}
-        self.ctl = [self.cn.proc_index[process_name(CONTROLLER, rid)] for rid in self.ids]
-        self.mov = [self.cn.proc_index[process_name(MOVER, rid)] for rid in self.ids]
+    def __init__(self, model: Model) -> None:
+        self.model = model
+        self.cn = model.compiled
+        self.props = PropertyChecker(model, self.cn)
+        self.ids = list(model.robot_ids)
+        self.robot_of = {p.name: self.ids[dict(p.args)["i"]] for p in model.network.processes}
+        self.ctl = [self.cn.proc_index[r.controller] for r in model.robots]
+        self.mov = [self.cn.proc_index[r.mover] for r in model.robots]
+        cycle = next(p for p in model.properties if isinstance(p, NoCycle))
+        self.timeless = [self.cn.clock_slot[name][0] for name in cycle.ignore_clocks]
+
+    def mode(self, s: State, k: int) -> tuple[str, str]:
+        """(mode, controller location) of robot k in s."""
+        loc = self.cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
+        return self.model.robots[k].modes[loc], loc
 
     def snapshot(self, s: State) -> tuple[dict[str, Any], ...]:
-        """Every robot's state as the trace shows it."""
+        """Every robot's state as the trace shows it (the model's observables)."""
         out = []
         cn = self.cn
-        n = len(self.ids)
-        for k, rid in enumerate(self.ids):
-            loc = cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
-            x, y = self.props.position(s, k)
-            out.append({
-                "id": rid,
-                "mode": CONTROLLER_MODE[loc],
+        for k, view in enumerate(self.model.robots):
+            mode, loc = self.mode(s, k)
+            row: dict[str, Any] = {
+                "id": view.id,
+                "mode": mode,
                 "location": loc,
                 "mover": cn.loc_names[self.mov[k]][s.loc[self.mov[k]]],
-                "cell": [cn.read(s, "fx", k), cn.read(s, "fy", k)],
-                "to": [cn.read(s, "tx", k), cn.read(s, "ty", k)],
-                "perceived": [cn.read(s, "px", k), cn.read(s, "py", k)],
-                "pos": [round(float(x), 4), round(float(y), 4)],
-                "heading": cn.read(s, "head", k),
-                "route": cn.read(s, "route", k) - self.system.route_base[k],
-                "index": cn.read(s, "idx", k),
-                "waits": cn.read(s, "waits", k),
-                "replans": cn.read(s, "replans", k),
-                "record": [
-                    [cn.read(s, "recx", k * n + j), cn.read(s, "recy", k * n + j)]
-                    for j in range(n)
-                ],
-            })
+            }
+            for ob in view.observables:
+                values = [cn.evaluate(e, s) for e in ob.exprs]
+                if ob.shape == "scalar":
+                    row[ob.name] = values[0]
+                elif ob.shape == "list":
+                    row[ob.name] = values
+                elif ob.shape == "pairs":
+                    row[ob.name] = [values[j:j + 2] for j in range(0, len(values), 2)]
+                else:  # ratio: (X, Y, D) shown as X/D, Y/D
+                    x, y, d = values
+                    row[ob.name] = [round(x / d, 4), round(y / d, 4)]
+            out.append(row)
         return tuple(out)
 
     def run(self, chooser: Chooser, horizon: int | None = None, engine: str = "simulate",
@@ -156,8 +157,9 @@ class Interpreter:
         With stop_at_violation the run ends at the first violation of a property in
         `stop_on` (default: every property); others are recorded and the run goes on.
         """
-        horizon = self.system.horizon if horizon is None else horizon
-        stopping = set(PROPERTIES if stop_on is None else stop_on)
+        horizon = self.model.horizon if horizon is None else horizon
+        stopping = set(p.name for p in self.model.properties) if stop_on is None else \
+            set(stop_on)
         cn, props = self.cn, self.props
         s = cn.initial()
         choices: list[Choice] = []
@@ -165,7 +167,6 @@ class Interpreter:
         violations: list[Violation] = []
         summaries = [RobotSummary(rid, "READY", None) for rid in self.ids]
         seen_states: dict[tuple[object, ...], int] = {}
-        now_slot = cn.clock_slot["now"][0]
         end = "quiescent"
         reported: set[tuple[str, str]] = set()
 
@@ -180,20 +181,14 @@ class Interpreter:
         if first:
             note([first])
         while True:
+            (s, log), = cn.instant(s, lambda st, k, options: [
+                self._pick(chooser, st, k, options, choices)])
             events: list[Event] = []
-            for _ in range(MAX_EVENTS_PER_INSTANT):
-                nxt = cn.next_process(s)
-                if nxt is None:
-                    break
-                k, options = nxt
-                ce, values = self._pick(chooser, s, k, options, choices)
-                s = cn.fire(s, ce, values)
-                rid = self.robot_of[cn.net.processes[k].name]
-                events.append(Event(cn.net.processes[k].name, rid, ce.edge.label,
-                                    dict(zip(ce.select_names, values, strict=True))))
-                self._count(summaries[self.ids.index(rid)], ce, s)
-            else:
-                raise ModelError(f"more than {MAX_EVENTS_PER_INSTANT} events at {s.time} ms")
+            for fired in log.history() if log is not None else ():
+                name = cn.net.processes[fired.process].name
+                rid = self.robot_of[name]
+                events.append(Event(name, rid, fired.edge.edge.label, fired.select_values()))
+                self._count(summaries[self.ids.index(rid)], fired.edge, s)
             if events and record_steps:
                 steps.append(Step(s.time, tuple(events), self.snapshot(s)))
             note(props.state_violations(s))
@@ -204,7 +199,8 @@ class Interpreter:
                 end = "finished"
                 break
             clocks = list(s.c)
-            clocks[now_slot] = 0
+            for j in self.timeless:
+                clocks[j] = 0
             key = (tuple(s.v), tuple(clocks), tuple(s.loc))
             if key in seen_states:
                 note([Violation("no_livelock", s.time, tuple(
@@ -235,8 +231,7 @@ class Interpreter:
                     break
             s = cn.delay(s, d)
         for k, summary in enumerate(summaries):
-            loc = cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
-            summary.final_mode = CONTROLLER_MODE[loc]
+            summary.final_mode = self.mode(s, k)[0]
         stuck = tuple(x.id for x in summaries if x.final_mode == "STUCK")
         missing = tuple(x.id for x in summaries if x.final_mode != "DONE")
         if end != "violation" and missing:
@@ -247,8 +242,8 @@ class Interpreter:
             note([Violation("all_reach", s.time, stuck,
                             f"{', '.join(stuck)} STUCK, so never DONE by {horizon} ms")])
         trace = Trace(
-            scenario=str(self.system.scenario.path),
-            digest=self.system.scenario.digest,
+            scenario=self.model.source,
+            digest=self.model.digest,
             engine=engine,
             horizon=horizon,
             choices=choices,
@@ -259,19 +254,16 @@ class Interpreter:
         )
         return Run(trace, summaries, violations, s)
 
-    def _pick(self, chooser: Chooser, s: State, k: int,
-              options: list[tuple[CompiledEdge, tuple[int, ...]]],
-              choices: list[Choice]) -> tuple[CompiledEdge, tuple[int, ...]]:
-        if len(options) == 1:
-            return options[0]
+    def _pick(self, chooser: Chooser, s: State, k: int, options: Options,
+              choices: list[Choice]) -> int:
+        """The option the chooser takes at a choice point, recorded as a trace choice."""
         ce = options[0][0]
         name = self.cn.net.processes[k].name
         values = [vals for _, vals in options]
         j = chooser.choose(s.time, name, ce.edge.label, ce.select_names, values)
-        chosen = options[j]
         choices.append(Choice(s.time, name, ce.edge.label,
-                              dict(zip(ce.select_names, chosen[1], strict=True))))
-        return chosen
+                              dict(zip(ce.select_names, options[j][1], strict=True))))
+        return j
 
     def _count(self, summary: RobotSummary, ce: CompiledEdge, s: State) -> None:
         label = ce.edge.label

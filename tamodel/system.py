@@ -41,6 +41,19 @@ from tamodel.model.expr import (
     lift,
     neg,
 )
+from tamodel.model.model import (
+    BadCase,
+    BadState,
+    Body,
+    Deadline,
+    Model,
+    MoveRange,
+    NoCollision,
+    NoCycle,
+    Observable,
+    Property,
+    RobotView,
+)
 from tamodel.model.network import (
     Assign,
     ClockDecl,
@@ -55,7 +68,7 @@ from tamodel.model.network import (
 )
 from tamodel.planning import route_time_ms
 from tamodel.routes import RobotGeometry, RouteTree, build_route_trees
-from tamodel.scenario import RobotSpec, Scenario
+from tamodel.scenario import PROPERTIES, RobotSpec, Scenario
 
 MOVER, SCANNER, CONTROLLER = "Mover", "Scanner", "Controller"
 MODES = ("INIT", "READY", "MOVING", "WAITING", "BACKING", "DONE", "STUCK")
@@ -98,15 +111,25 @@ def setv(name: str, value: ExprLike, index: ExprLike | None = None) -> Assign:
 
 @dataclass(frozen=True, eq=False)
 class RobotSystem:
-    """The network plus what reports need to interpret it (routes, geometry, names)."""
+    """The model plus what the front end and pictures read beside it (scenario, routes).
+
+    Engines and the interpreter take `model` alone (the network and its properties);
+    the rest is for the commands that explain a model to a person.
+    """
 
     scenario: Scenario
-    network: Network
+    model: Model
     trees: dict[str, RouteTree]
     route_base: tuple[int, ...]  # global id of robot k's route 0
     undisturbed_ms: tuple[int, ...]
-    collision_cells2: tuple[tuple[Fraction, ...], ...]  # squared collision distance in cells²
-    horizon: int
+
+    @property
+    def network(self) -> Network:
+        return self.model.network
+
+    @property
+    def horizon(self) -> int:
+        return self.model.horizon
 
     @property
     def n(self) -> int:
@@ -332,14 +355,6 @@ def build_system(sc: Scenario) -> RobotSystem:
         for k, r in enumerate(robots)
     )
     horizon = sc.check.horizon or 3 * max(undisturbed)
-    dist2 = tuple(
-        tuple(
-            (Fraction(repr(disc.collision_distance(a.width, a.collision_margin, b.width,
-                                                   b.collision_margin))) / Fraction(repr(res))) ** 2
-            for b in robots
-        )
-        for a in robots
-    )
     net = Network(
         name=sc.name,
         variables=variables,
@@ -349,9 +364,104 @@ def build_system(sc: Scenario) -> RobotSystem:
         processes=processes,
         meta={"robots": [r.id for r in robots], "map_width": width},
     )
-    return RobotSystem(sc, net, trees, tuple(route_base), undisturbed, dist2, horizon)
+    bodies = tuple(_body(k, r.id, trees[r.id], cross, jitter) for k, r in enumerate(robots))
+    model = Model(net, _properties(sc, bodies, horizon),
+                  tuple(_view(k, n, route_base[k], bodies[k]) for k in range(n)),
+                  horizon, str(sc.path), sc.digest, _choice_size(sc))
+    return RobotSystem(sc, model, trees, tuple(route_base), undisturbed)
 
 
+def _choice_size(sc: Scenario) -> float:
+    """A rough size of the choice tree: phase vectors times jitter per move (for `auto`)."""
+    size = 1.0
+    n = len(sc.robots)
+    if sc.laser.phase is None:
+        size *= ((sc.laser.rate - 1) // sc.laser.phase_step + 1) ** n
+    if sc.timing.jitter:
+        size *= (2 * sc.timing.jitter + 1) ** min(10, n * 2)
+    return size
+
+
+def _properties(sc: Scenario, bodies: tuple[Body, ...], horizon: int) -> tuple[Property, ...]:
+    """DESIGN §7's properties, each written once, as model data (tamodel.model.model)."""
+    robots = sc.robots
+    width = sc.map.width
+    ids = tuple(r.id for r in robots)
+    cells = [(Var("fx", Const(k)), Var("fy", Const(k))) for k in range(len(robots))]
+    done = tuple(controller_in(rid, "Done") for rid in ids)
+    res = sc.map.resolution
+    dist2 = tuple(
+        tuple(
+            (Fraction(repr(disc.collision_distance(a.width, a.collision_margin, b.width,
+                                                   b.collision_margin))) / Fraction(repr(res))) ** 2
+            for b in robots
+        )
+        for a in robots
+    )
+    found: dict[str, Property] = {
+        "no_collision": NoCollision("no_collision", bodies, dist2, res),
+        "in_free_space": BadState("in_free_space", tuple(
+            BadCase(rid, neg(_in_free_space(k, width)), f"{rid} occupies a non-free map cell",
+                    cells[k]) for k, rid in enumerate(ids))),
+        "no_stuck": BadState("no_stuck", tuple(
+            BadCase(rid, controller_in(rid, "Stuck"), f"{rid} is STUCK", cells[k])
+            for k, rid in enumerate(ids))),
+        "all_reach": Deadline("all_reach", ids, done, horizon),
+        "no_livelock": NoCycle("no_livelock", ids, done, ("now",)),
+    }
+    return tuple(found[name] for name in PROPERTIES)
+
+
+def _body(k: int, robot_id: str, tree: RouteTree, cross: list[int], jitter: int) -> Body:
+    """Robot k's moving body and every crossing its route tree allows, both ways."""
+    idx = Const(k)
+    mover = process_name(MOVER, robot_id)
+    moves: set[MoveRange] = set()
+    cells: set[Cell] = set()
+    for route in tree.routes:
+        cells.update(route.cells)
+        for a, b in zip(route.cells, route.cells[1:], strict=False):
+            base = cross[k * 2 + int(a[0] != b[0] and a[1] != b[1])]
+            moves.add(MoveRange(a, b, base - jitter, base + jitter))
+            moves.add(MoveRange(b, a, base - jitter, base + jitter))
+    return Body(
+        robot_id,
+        (Var("fx", idx), Var("fy", idx)),
+        (Var("tx", idx), Var("ty", idx)),
+        Clock("mc", idx),
+        Var("tcross", idx),
+        Or(InLoc(mover, "Crossing"), InLoc(mover, "Crossing2")),
+        tuple(sorted(moves, key=lambda m: (*m.start, *m.end))),
+        frozenset(cells),
+    )
+
+
+def _view(k: int, n: int, route_base: int, body: Body) -> RobotView:
+    """What the trace shows of robot k, in the order the trace format lists it."""
+    def at(name: str, index: int = k) -> Var:
+        return Var(name, Const(index))
+
+    robot_id = body.robot
+    return RobotView(
+        robot_id,
+        process_name(CONTROLLER, robot_id),
+        process_name(MOVER, robot_id),
+        CONTROLLER_MODE,
+        (
+            Observable("cell", (at("fx"), at("fy")), "list"),
+            Observable("to", (at("tx"), at("ty")), "list"),
+            Observable("perceived", (at("px"), at("py")), "list"),
+            Observable("pos", body.position(), "ratio"),
+            Observable("heading", (at("head"),)),
+            Observable("route", (at("route") - route_base,)),
+            Observable("index", (at("idx"),)),
+            Observable("waits", (at("waits"),)),
+            Observable("replans", (at("replans"),)),
+            Observable("record", tuple(e for j in range(n)
+                                       for e in (at("recx", k * n + j), at("recy", k * n + j))),
+                       "pairs"),
+        ),
+    )
 def _start_heading(r: RobotSpec, cells: tuple[Cell, ...]) -> int:
     """Initial heading: given, else that of the first move (no turn at the start)."""
     if r.start_heading is not None:
@@ -540,30 +650,11 @@ def _scan_first(sc: Scenario) -> bool:
     return flags.pop()
 
 
-# -- expressions the engines and reports read ---------------------------------------
-def position_exprs(k: int, robot_id: str) -> tuple[Expr, Expr, Expr]:
-    """Robot k's exact position as (X, Y, D): x = X/D, y = Y/D in cells, linear in time.
-
-    While crossing, the robot is at from + (to - from) * mc / tcross; otherwise it
-    stands at its `from` cell (during a turn, and after arriving from = to).
-    """
-    idx = Const(k)
-    mover = process_name(MOVER, robot_id)
-    moving = Or(InLoc(mover, "Crossing"), InLoc(mover, "Crossing2"))
-    mc = Clock("mc", idx)
-    fx, fy, tx, ty, tc = (Var(nm, idx) for nm in ("fx", "fy", "tx", "ty", "tcross"))
-    return (
-        ite(moving, fx * tc + (tx - fx) * mc, fx),
-        ite(moving, fy * tc + (ty - fy) * mc, fy),
-        ite(moving, tc, 1),
-    )
-
-
-def in_free_space_expr(k: int, width: int) -> Expr:
+# -- expressions the properties read ------------------------------------------------
+def _in_free_space(k: int, width: int) -> Expr:
     """The cells robot k stands in or moves to are free map cells."""
     idx = Const(k)
     return And(
         Table("FREE", Var("fy", idx) * width + Var("fx", idx)).eq(1),
         Table("FREE", Var("ty", idx) * width + Var("tx", idx)).eq(1),
     )
-

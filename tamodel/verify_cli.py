@@ -75,7 +75,7 @@ def _report(args: argparse.Namespace, system: Any, result: BmcResult, what: str)
     if first is None:
         from tamodel.simulate import Interpreter, RandomChooser
 
-        first = Interpreter(system).run(RandomChooser(0), result.horizon, record_steps=False)
+        first = Interpreter(system.model).run(RandomChooser(0), result.horizon, record_steps=False)
     robots = [r.to_json() for r in first.robots]
     data = {
         "properties": props,
@@ -141,7 +141,7 @@ def cmd_bmc(args: argparse.Namespace) -> int:
     started = time.monotonic()
     system, props = _setup(args)
     try:
-        result = check(system, props, args.engine, _budget(args, started), args.depth,
+        result = check(system.model, props, args.engine, _budget(args, started), args.depth,
                        args.horizon, progress)
     except EngineError as e:
         # a disagreement between engine and interpreter is a tamodel bug: say so, exit 3
@@ -156,7 +156,7 @@ def cmd_prove(args: argparse.Namespace) -> int:
     started = time.monotonic()
     system, props = _setup(args)
     try:
-        result = prove(system, props, _budget(args, started), progress, args.engine)
+        result = prove(system.model, props, _budget(args, started), progress, args.engine)
     except EngineError as e:
         print(f"tamodel: internal engine error (please report): {e}", file=sys.stderr)
         return 3

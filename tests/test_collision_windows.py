@@ -26,7 +26,7 @@ from tamodel.collision_windows import (
 )
 from tamodel.engines.symbolic import _collides_int
 
-# (0.2 m / 0.255 m)^2 as the model builds it (RobotSystem.collision_cells2) = 1600/2601.
+# (0.2 m / 0.255 m)^2 as the model builds it (NoCollision.distance2) = 1600/2601.
 D2 = (Fraction(repr(0.2)) / Fraction(repr(0.255))) ** 2
 # d2 > 1 (collision distance over one cell), and two boundary values: with d2 = 1 a
 # robot passing a diagonal neighbour only touches; with d2 = 1/2 a diagonal crossing past

@@ -13,9 +13,10 @@ from pathlib import Path
 import pytest
 
 from tamodel.engines.bmc import Bmc
-from tamodel.engines.dispatch import check, prove, random_search
+from tamodel.engines.dispatch import check, prove
 from tamodel.engines.explicit import Explorer
 from tamodel.engines.results import BmcResult
+from tamodel.engines.search import random_search
 from tamodel.replay import first_difference
 from tamodel.scenario_loader import load_scenario
 from tamodel.simulate import Interpreter, ListChooser
@@ -41,7 +42,7 @@ def assert_replays(sys_: RobotSystem, result: BmcResult, tmp_path: Path) -> None
         path = tmp_path / f"{name}.json"
         v.run.trace.write(path)
         recorded = load_trace(path)
-        rerun = Interpreter(sys_).run(ListChooser(recorded.choices), recorded.horizon,
+        rerun = Interpreter(sys_.model).run(ListChooser(recorded.choices), recorded.horizon,
                                       stop_on={name})
         assert first_difference(recorded, rerun.trace) is None
 
@@ -57,7 +58,7 @@ def test_explicit_proves_merge2_safe_but_late_for_the_horizon(tmp_path: Path) ->
     run that ends before it: the explicit engine once missed exactly this case.)
     """
     sys_ = system("merge-2")
-    r = Explorer(sys_, ALL).run(60)
+    r = Explorer(sys_.model, ALL).run(60)
     assert verdicts(r) == {"no_collision": "holds", "in_free_space": "holds",
                            "no_stuck": "holds", "all_reach": "violated"}
     assert r.covered and r.properties["no_collision"].scope == "horizon"
@@ -66,7 +67,7 @@ def test_explicit_proves_merge2_safe_but_late_for_the_horizon(tmp_path: Path) ->
 
 
 def test_explicit_finds_the_merge_collision_at_its_exact_time(tmp_path: Path) -> None:
-    r = Explorer(system("small-merge"), ALL).run(60)
+    r = Explorer(system("small-merge").model, ALL).run(60)
     v = r.properties["no_collision"]
     assert v.verdict == "violated" and v.time_ms == 227  # 510 - 200*sqrt(2) = 227.157 ms
     assert verdicts(r)["no_stuck"] == "holds"
@@ -75,7 +76,7 @@ def test_explicit_finds_the_merge_collision_at_its_exact_time(tmp_path: Path) ->
 
 def test_explicit_corridor_headon_ends_stuck_and_never_loops(tmp_path: Path) -> None:
     sys_ = system("corridor-headon")
-    r = check(sys_, ALL + ["no_livelock"], "explicit", timeout=60)
+    r = check(sys_.model, ALL + ["no_livelock"], "explicit", timeout=60)
     assert verdicts(r) == {"no_collision": "holds", "in_free_space": "holds",
                            "no_stuck": "violated", "all_reach": "violated",
                            "no_livelock": "proved"}
@@ -85,20 +86,20 @@ def test_explicit_corridor_headon_ends_stuck_and_never_loops(tmp_path: Path) -> 
 def test_search_finds_the_collision_that_free_timing_allows(tmp_path: Path) -> None:
     """With free phases and +-50 ms jitter the robots of merge-2 can collide."""
     sys_ = system("small-merge-any")
-    r = random_search(sys_, ["no_collision"], sys_.horizon, 20.0, lambda _m: None)
+    r = random_search(sys_.model, ["no_collision"], sys_.horizon, 20.0, lambda _m: None)
     assert verdicts(r)["no_collision"] == "violated"
     assert_replays(sys_, r, tmp_path)
 
 
 def test_z3_decides_a_deterministic_case_without_the_solver() -> None:
-    r = Bmc(system("thesis-working"), ["no_collision", "all_reach"]).run(timeout=60)
+    r = Bmc(system("thesis-working").model, ["no_collision", "all_reach"]).run(timeout=60)
     assert verdicts(r) == {"no_collision": "holds", "all_reach": "holds"}
     assert r.covered and r.solver_calls == 0
 
 
 def test_z3_and_explicit_agree_on_the_merge_collision(tmp_path: Path) -> None:
-    z = Bmc(system("small-merge"), ["no_collision"]).run(timeout=60)
-    e = Explorer(system("small-merge"), ["no_collision"]).run(60)
+    z = Bmc(system("small-merge").model, ["no_collision"]).run(timeout=60)
+    e = Explorer(system("small-merge").model, ["no_collision"]).run(60)
     assert z.properties["no_collision"].time_ms == e.properties["no_collision"].time_ms == 227
     assert_replays(system("small-merge"), z, tmp_path)
 
@@ -106,21 +107,21 @@ def test_z3_and_explicit_agree_on_the_merge_collision(tmp_path: Path) -> None:
 def test_z3_solves_for_the_backoff_choices_that_strand_a_robot(tmp_path: Path) -> None:
     """The back-off lengths are solver variables; the model the solver picks replays."""
     sys_ = system("corridor-headon")
-    r = Bmc(sys_, ["no_stuck"]).run(timeout=60)
+    r = Bmc(sys_.model, ["no_stuck"]).run(timeout=60)
     assert verdicts(r) == {"no_stuck": "violated"}
     assert r.solver_calls > 0 and r.stats["choice_vars"] > 0
     assert_replays(sys_, r, tmp_path)
 
 
 def test_z3_timeout_is_a_verdict() -> None:
-    r = Bmc(system("thesis-nonworking-noisy"), ["no_stuck"]).run(timeout=2)
+    r = Bmc(system("thesis-nonworking-noisy").model, ["no_stuck"]).run(timeout=2)
     assert verdicts(r) == {"no_stuck": "unknown"} and r.stopped == "timeout"
 
 
 def test_prove_gives_unbounded_proofs_and_counterexamples(tmp_path: Path) -> None:
-    ok = prove(system("merge-2"), ["no_collision", "no_stuck"])
+    ok = prove(system("merge-2").model, ["no_collision", "no_stuck"])
     assert verdicts(ok) == {"no_collision": "proved", "no_stuck": "proved"}
-    bad = prove(system("corridor-headon"), ["no_collision", "no_stuck"])
+    bad = prove(system("corridor-headon").model, ["no_collision", "no_stuck"])
     assert verdicts(bad) == {"no_collision": "proved", "no_stuck": "violated"}
     assert_replays(system("corridor-headon"), bad, tmp_path)
 
@@ -129,7 +130,7 @@ def test_k_induction_finds_the_merge_collision_in_its_base_case(tmp_path: Path) 
     """The base case is a BMC query from the initial state with the linear windows; the
     collision it finds replays at the exact contact (227 ms, 0.180 m), flagged earlier."""
     sys_ = system("small-merge")
-    r = prove(sys_, ["no_collision", "all_reach"], 60, engine="k-induction")
+    r = prove(sys_.model, ["no_collision", "all_reach"], 60, engine="k-induction")
     v = r.properties["no_collision"]
     assert v.verdict == "violated" and v.time_ms == 227 and "0.180 m" in v.detail
     assert r.properties["all_reach"].verdict == "unknown"  # not a property it handles
@@ -139,8 +140,8 @@ def test_k_induction_finds_the_merge_collision_in_its_base_case(tmp_path: Path) 
 @pytest.mark.parametrize("name", ["thesis-working", "thesis-nonworking"])
 def test_thesis_cases_as_given_hold_in_both_engines(name: str) -> None:
     props = ["no_collision", "no_stuck", "all_reach"]
-    e = Explorer(system(name), props).run(60)
-    z = Bmc(system(name), props).run(timeout=60)
+    e = Explorer(system(name).model, props).run(60)
+    z = Bmc(system(name).model, props).run(timeout=60)
     assert verdicts(e) == verdicts(z) == dict.fromkeys(props, "holds")
     assert e.covered and z.covered
 
@@ -148,7 +149,7 @@ def test_thesis_cases_as_given_hold_in_both_engines(name: str) -> None:
 @pytest.mark.parametrize("name", ["thesis-nonworking-noisy", "thesis-working-noisy"])
 def test_thesis_noisy_cases_collide_and_the_collision_replays(name: str, tmp_path: Path) -> None:
     sys_ = system(name)
-    r = check(sys_, ["no_collision"], "auto", timeout=30)
+    r = check(sys_.model, ["no_collision"], "auto", timeout=30)
     v = r.properties["no_collision"]
     assert v.verdict == "violated" and set(v.robots) == {"r3", "r4"}
     assert_replays(sys_, r, tmp_path)

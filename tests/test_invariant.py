@@ -28,7 +28,7 @@ def system(name: str) -> RobotSystem:
 
 
 def explored(name: str, props: list[str]) -> tuple[Explorer, set[tuple[int, ...]]]:
-    e = Explorer(system(name), props, None, unbounded=True)
+    e = Explorer(system(name).model, props, None, unbounded=True)
     e.collect_states = True
     e.run(60)
     return e, set(e.states)
@@ -47,7 +47,7 @@ def successors(e: Explorer, key: tuple[int, ...]) -> set[tuple[int, ...]]:
 
 @pytest.mark.parametrize("name", ["thesis-working", "thesis-nonworking"])
 def test_thesis_cases_as_given_are_proved_safe_for_ever(name: str) -> None:
-    r = prove(system(name), SAFETY)
+    r = prove(system(name).model, SAFETY)
     assert r.engine == "invariant"
     assert {p: v.verdict for p, v in r.properties.items()} == dict.fromkeys(SAFETY, "proved")
     assert r.stats["states"] > 400
@@ -55,7 +55,7 @@ def test_thesis_cases_as_given_are_proved_safe_for_ever(name: str) -> None:
 
 
 def test_counterexamples_come_from_the_exploration_and_other_properties_still_get_proofs() -> None:
-    r = prove(system("corridor-headon"), ["no_collision", "no_stuck", "no_livelock"])
+    r = prove(system("corridor-headon").model, ["no_collision", "no_stuck", "no_livelock"])
     assert {p: v.verdict for p, v in r.properties.items()} == {
         "no_collision": "proved", "no_stuck": "violated", "no_livelock": "proved"}
     assert r.properties["no_stuck"].run is not None
@@ -64,7 +64,7 @@ def test_counterexamples_come_from_the_exploration_and_other_properties_still_ge
 def test_a_set_missing_a_successor_is_rejected() -> None:
     sys_ = system("follow-2")
     e, states = explored("follow-2", ["in_free_space"])
-    proof = InvariantProof(sys_, ["no_collision"])
+    proof = InvariantProof(sys_.model, ["no_collision"])
     assert proof.certify(["no_collision"], states, None) == {}
     initial = e._flat(e.cn.initial())
     for dropped in sorted(states - {initial})[::10]:
@@ -83,7 +83,7 @@ def test_a_successor_reached_only_by_a_choice_is_checked_by_the_solver() -> None
     others = set().union(*(successors(e, s) for s in states if s != branching[0]))
     only_here = sorted(succ - others)
     assert only_here
-    proof = InvariantProof(sys_, ["no_collision"])
+    proof = InvariantProof(sys_.model, ["no_collision"])
     failed = proof.certify(["no_collision"], states - {only_here[0]}, None)
     assert "not among the explored states" in failed["no_collision"]
     assert proof.calls > 0
@@ -93,6 +93,6 @@ def test_a_bad_state_in_the_set_is_found_by_the_symbolic_check() -> None:
     """small-merge collides: its state space (explored for another property) holds the
     colliding state, and the z3 check flags it without the explorer's verdict."""
     _, states = explored("small-merge", ["in_free_space"])
-    failed = InvariantProof(system("small-merge"), ["no_collision"]).certify(
+    failed = InvariantProof(system("small-merge").model, ["no_collision"]).certify(
         ["no_collision"], states, None)
     assert "a bad state for no_collision" in failed["no_collision"]

@@ -35,7 +35,8 @@ def system(name: str) -> RobotSystem:
 @cache
 def checkers(sys_: RobotSystem) -> tuple[CompiledNetwork, PropertyChecker, LinearCollision]:
     cn = CompiledNetwork(sys_.network)
-    return cn, PropertyChecker(sys_, cn), LinearCollision(sys_, SymbolicNetwork(sys_))
+    model = sys_.model
+    return cn, PropertyChecker(model, cn), LinearCollision(model, SymbolicNetwork(model))
 
 
 def first_flags(sys_: RobotSystem, seed: int, horizon: int) -> tuple[int | None, int | None]:
@@ -98,8 +99,8 @@ def test_linear_flags_exactly_the_colliding_runs(name: str, seeds: range) -> Non
 ])
 def test_bmc_with_linear_collision_gives_the_exact_verdict(name: str, expected: str) -> None:
     sys_ = system(name)
-    exact = Bmc(sys_, ["no_collision"]).run(None, 60).properties["no_collision"]
-    linear = Bmc(sys_, ["no_collision"], collision="linear").run(None, 60)
+    exact = Bmc(sys_.model, ["no_collision"]).run(None, 60).properties["no_collision"]
+    linear = Bmc(sys_.model, ["no_collision"], collision="linear").run(None, 60)
     v = linear.properties["no_collision"]
     assert exact.verdict == v.verdict == expected
     if v.verdict == "violated":

@@ -43,11 +43,11 @@ def scenario(name: str) -> Scenario:
 
 @cache
 def interpreter(name: str) -> Interpreter:
-    return Interpreter(build_system(scenario(name)))
+    return Interpreter(build_system(scenario(name)).model)
 
 
 def interpreter_for(sc: Scenario) -> Interpreter:
-    return Interpreter(build_system(sc))
+    return Interpreter(build_system(sc).model)
 
 
 class PickByLabel:

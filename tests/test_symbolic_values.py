@@ -28,7 +28,7 @@ def symbolic_values(s: SymState) -> list[z3.ExprRef]:
 @pytest.mark.parametrize(("name", "steps"), [("small-merge-any", 1),
                                              ("small-corridor-yield", 40)])
 def test_value_sets_contain_every_value_the_solver_allows(name: str, steps: int) -> None:
-    bmc = Bmc(build_system(load_scenario(ROOT / "scenarios" / f"{name}.yaml")), [])
+    bmc = Bmc(build_system(load_scenario(ROOT / "scenarios" / f"{name}.yaml")).model, [])
     sn = bmc.sn
     s = sn.initial()
     checked = 0
@@ -52,12 +52,12 @@ def test_far_apart_robots_skip_the_exact_collision_test() -> None:
     at least ten cells apart: most pairs must be found apart from their value sets (the
     value sets over-approximate, so not necessarily all)."""
     system = build_system(load_scenario(ROOT / "scenarios" / "thesis-nonworking-noisy.yaml"))
-    sn = Bmc(system, []).sn
+    sn = Bmc(system.model, []).sn
     state = sn.step(sn.initial(), 0).state
     assert not state.concrete()
     pairs = [(a, b) for a in range(system.n) for b in range(a + 1, system.n)]
-    apart = [p for p in pairs if sn.apart(state, *p, system.collision_cells2[p[0]][p[1]])]
+    apart = [p for p in pairs if sn.apart(state, *p, sn.distance2[p[0]][p[1]])]
     assert len(apart) >= 8
     # and never for robots that are close: every robot next to itself, moved one cell
     for a in range(system.n):
-        assert not sn.apart(state, a, a, system.collision_cells2[a][a])
+        assert not sn.apart(state, a, a, sn.distance2[a][a])

@@ -36,7 +36,7 @@ Case = tuple[RobotSystem, Trace]
 
 def _case(name: str) -> Case:
     system = build_system(load_scenario(ROOT / "scenarios" / f"{name}.yaml"))
-    return system, Interpreter(system).run(RandomChooser(0)).trace
+    return system, Interpreter(system.model).run(RandomChooser(0)).trace
 
 
 @pytest.fixture(scope="module")
@@ -228,7 +228,7 @@ def test_gif_lane_of_a_waiting_robot_is_the_lane_of_the_move_it_waits_for() -> N
     from tamodel.trace_pictures import _lane
 
     system = build_system(load_scenario(ROOT / "scenarios" / "wait-pass.yaml"))
-    run = Interpreter(system).run(RandomChooser(0))
+    run = Interpreter(system.model).run(RandomChooser(0))
     k = [r.id for r in system.scenario.robots].index("waiter")
     waiting = next(s.robots[k] for s in run.trace.steps if s.robots[k]["mode"] == "WAITING")
     route = system.trees["waiter"].routes[waiting["route"]].cells

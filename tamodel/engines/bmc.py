@@ -45,21 +45,21 @@ from tamodel.engines.symbolic import (
     settle,
     zb,
 )
-from tamodel.system import RobotSystem
+from tamodel.model.model import Model
 from tamodel.trace import Choice
 
 
 class Bmc:
-    """Incremental BMC of one system; `run` answers the requested properties."""
+    """Incremental BMC of one model; `run` answers the requested properties."""
 
-    def __init__(self, system: RobotSystem, properties: Sequence[str],
+    def __init__(self, model: Model, properties: Sequence[str],
                  horizon: int | None = None,
                  progress: Callable[[str], None] | None = None,
                  collision: str = "exact") -> None:
-        self.system = system
+        self.model = model
         self.props = list(properties)
-        self.horizon = system.horizon if horizon is None else horizon
-        self.sn = SymbolicNetwork(system)
+        self.horizon = model.horizon if horizon is None else horizon
+        self.sn = SymbolicNetwork(model)
         self.solver = z3.Solver()
         self.n_constraints = 0
         self.selects: list[SelectRecord] = []
@@ -68,7 +68,7 @@ class Bmc:
         self.solver_s = 0.0
         self.history: list[SymState] = []
         # "exact": the polynomial segment test; "linear": precomputed windows (DESIGN §7)
-        self.linear = LinearCollision(system, self.sn) if collision == "linear" else None
+        self.linear = LinearCollision(model, self.sn) if collision == "linear" else None
 
     # -- solver -----------------------------------------------------------------------
     def _sync(self) -> None:
@@ -103,7 +103,7 @@ class Bmc:
     # -- properties at one step ---------------------------------------------------------
     def _violations(self, state: SymState, delay: Val, after: SymState,
                     k: int) -> dict[str, Val]:
-        sn, n = self.sn, self.system.n
+        sn, n = self.sn, self.sn.n
         out: dict[str, Val] = {}
         if "no_collision" in self.props and self.linear is not None:
             out["no_collision"] = self.linear.any(state, delay)
@@ -113,10 +113,9 @@ class Bmc:
                 for b in range(a + 1, n):
                     term = lor(term, partial(sn.collision, state, after, a, b))
             out["no_collision"] = term
-        if "no_stuck" in self.props:
-            out["no_stuck"] = sn.some_stuck(state)
-        if "in_free_space" in self.props:
-            out["in_free_space"] = sn.some_off_free_space(state)
+        for name in sn.bad:
+            if name in self.props:
+                out[name] = sn.bad_state(state, name)
         if "all_reach" in self.props:
             all_done: Val = 1
             for r in range(n):
@@ -132,7 +131,7 @@ class Bmc:
         """The state at the end of instant k equals an earlier one (clocks but `now`)."""
         now = self.sn.now_slot
         some_not_done: Val = 0
-        for r in range(self.system.n):
+        for r in range(self.sn.n):
             some_not_done = lor(some_not_done, lnot(self.sn.done(state, r)))
         term: Val = 0
         for old in self.history:
@@ -240,11 +239,11 @@ class Bmc:
                 when = model.eval(z3.IntVal(rec.time) if isinstance(rec.time, int) else rec.time,
                                   model_completion=True).as_long()
                 choices.append(Choice(int(when), rec.process, rec.label, values))
-        return replay_counterexample(self.system, name, k, choices, self.horizon, "bmc-z3")
+        return replay_counterexample(self.model, name, k, choices, self.horizon, "bmc-z3")
 
 
-def bmc(system: RobotSystem, properties: Sequence[str], max_depth: int | None = None,
+def bmc(model: Model, properties: Sequence[str], max_depth: int | None = None,
         timeout: float | None = None, horizon: int | None = None,
         progress: Callable[[str], None] | None = None) -> BmcResult:
     """Check `properties` by BMC; see Bmc."""
-    return Bmc(system, properties, horizon, progress).run(max_depth, timeout)
+    return Bmc(model, properties, horizon, progress).run(max_depth, timeout)

@@ -21,10 +21,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from tamodel.engines.results import BmcResult, OutOfTime, PropertyVerdict, replay_counterexample
-from tamodel.model.compiled import CompiledNetwork, ModelError, State
+from tamodel.model.check import clock_ceiling
+from tamodel.model.compiled import Options, State
+from tamodel.model.model import Model, NoCycle
 from tamodel.properties import PropertyChecker, Violation
-from tamodel.simulate import MAX_EVENTS_PER_INSTANT
-from tamodel.system import RobotSystem
 from tamodel.trace import Choice
 
 
@@ -44,27 +44,26 @@ class _Path:
         return out[::-1]
 
 
-def clock_cap(system: RobotSystem) -> int:
-    """A bound above every constant a clock is compared with (crossing, turn, period)."""
-    net = system.network
-    largest = max(max(t.values) for t in (net.table("CROSS"), net.table("TURN")))
-    return max(largest + system.scenario.timing.jitter, system.scenario.laser.rate) + 1
+def clock_cap(model: Model) -> int:
+    """A bound above every constant a clock is compared with (clock extrapolation)."""
+    return clock_ceiling(model.network) + 1
 
 
 class Explorer:
-    def __init__(self, system: RobotSystem, properties: Sequence[str],
+    def __init__(self, model: Model, properties: Sequence[str],
                  horizon: int | None = None, unbounded: bool = False,
                  progress: Callable[[str], None] | None = None) -> None:
-        self.system = system
+        self.model = model
         self.props = list(properties)
         self.unbounded = unbounded
-        self.horizon = system.horizon if horizon is None else horizon
-        self.cn = CompiledNetwork(system.network)
-        self.checker = PropertyChecker(system, self.cn)
+        self.horizon = model.horizon if horizon is None else horizon
+        self.cn = model.compiled
+        self.checker = PropertyChecker(model, self.cn)
         self.progress = progress or (lambda _msg: None)
-        self.now = self.cn.clock_slot["now"][0]
-        self.cap = clock_cap(system)
-        self.names = [p.name for p in system.network.processes]
+        cycle = next(p for p in model.properties if isinstance(p, NoCycle))
+        self.timeless = {self.cn.clock_slot[name][0] for name in cycle.ignore_clocks}
+        self.cap = clock_cap(model)
+        self.names = [p.name for p in model.network.processes]
         # unbounded mode: keep every state a step can start from, flat (v + c + loc),
         # for the invariant engine (tamodel.engines.invariant)
         self.collect_states = False
@@ -74,7 +73,7 @@ class Explorer:
     def key(self, s: State) -> tuple[object, ...]:
         if not self.unbounded:
             return (tuple(s.v), tuple(s.c), tuple(s.loc), s.time)
-        clocks = tuple(0 if j == self.now else min(x, self.cap) for j, x in enumerate(s.c))
+        clocks = tuple(0 if j in self.timeless else min(x, self.cap) for j, x in enumerate(s.c))
         return (tuple(s.v), clocks, tuple(s.loc))
 
     def _flat(self, s: State) -> tuple[int, ...]:
@@ -84,40 +83,23 @@ class Explorer:
 
     def instant(self, s: State, path: _Path | None) -> list[tuple[State, _Path | None]]:
         """Every way the events due now can fire (a branch per select binding)."""
-        cn = self.cn
-        work = [(s, path)]
         out: list[tuple[State, _Path | None]] = []
-        while work:
-            # each pass ends one branch (appends to out); one instant can have 10^5 of
-            # them (every phase vector), so look at the clock every 1024
+        for end, log in self.cn.instant(s, _every_option):
+            # one instant can have 10^5 branches (every phase vector): look at the clock
             if self.deadline is not None and len(out) % 1024 == 0 and \
                     time.monotonic() > self.deadline:
                 raise OutOfTime
-            st, p = work.pop()
-            for _ in range(MAX_EVENTS_PER_INSTANT):
-                nxt = cn.next_process(st)
-                if nxt is None:
-                    out.append((st, p))
-                    break
-                k, options = nxt
-                if len(options) == 1:
-                    st = cn.fire(st, *options[0])
-                    continue
-                for ce, values in options[1:]:
-                    c = Choice(st.time, self.names[k], ce.edge.label,
-                               dict(zip(ce.select_names, values, strict=True)))
-                    work.append((cn.fire(st, ce, values), _Path(c, p)))
-                ce, values = options[0]
-                p = _Path(Choice(st.time, self.names[k], ce.edge.label,
-                                 dict(zip(ce.select_names, values, strict=True))), p)
-                st = cn.fire(st, ce, values)
-            else:
-                raise ModelError(f"more than {MAX_EVENTS_PER_INSTANT} events at {st.time} ms")
+            p = path
+            for fired in log.history() if log is not None else ():
+                if fired.chosen:
+                    p = _Path(Choice(s.time, self.names[fired.process], fired.edge.edge.label,
+                                     fired.select_values()), p)
+            out.append((end, p))
         return out
 
     def violations(self, s: State, delay: int | None, crosses: bool) -> list[Violation]:
         """Violations in s and over the delay after it; `crosses`: the horizon falls in it."""
-        found = [v for v in self.checker.state_violations(s) if v.property in self.props]
+        found = self.checker.state_violations(s, self.props)
         if "no_collision" in self.props:
             hit = self.checker.collision(s, delay or 0)
             if hit:
@@ -168,7 +150,7 @@ class Explorer:
                         if v.property in open_props:
                             choices = p.choices() if p else []
                             verdicts[v.property] = replay_counterexample(
-                                self.system, v.property, k, choices,
+                                self.model, v.property, k, choices,
                                 self.horizon if not self.unbounded else max(
                                     self.horizon, end.time + (d or 0) + 1),
                                 "explicit")
@@ -212,7 +194,7 @@ class Explorer:
             if cycle is not None:
                 path = first_path.get(cycle)
                 verdicts["no_livelock"] = replay_counterexample(
-                    self.system, "no_livelock", depth, path.choices() if path else [],
+                    self.model, "no_livelock", depth, path.choices() if path else [],
                     10**9, "explicit")
                 open_props.remove("no_livelock")
         for name in open_props:
@@ -242,6 +224,10 @@ class Explorer:
                          covered and not truncated,
                          "explicit", 0, 0.0, time.monotonic() - t0, stopped,
                          {"states": len(seen)})
+
+
+def _every_option(_s: State, _k: int, options: Options) -> range:
+    return range(len(options))
 
 
 def _cycle(graph: dict[tuple[object, ...], list[tuple[object, ...]]]) -> tuple[object, ...] | None:

@@ -49,8 +49,8 @@ from tamodel.engines.symbolic import (
     lor,
     zb,
 )
+from tamodel.model.model import Model
 from tamodel.simulate import Interpreter
-from tamodel.system import RobotSystem
 from tamodel.trace import Choice
 
 PROVABLE = ("no_collision", "no_stuck", "in_free_space")
@@ -66,15 +66,15 @@ class Frame:
 class Unrolling:
     """Frames of the fully symbolic transition relation, and the bad-state terms."""
 
-    def __init__(self, system: RobotSystem, properties: Sequence[str]) -> None:
-        self.system = system
+    def __init__(self, model: Model, properties: Sequence[str]) -> None:
+        self.model = model
         self.props = list(properties)
-        self.sn = SymbolicNetwork(system)
+        self.sn = SymbolicNetwork(model)
         self.sn.cut_every_firing = True
         self.cn = self.sn.cn
-        self.cap = clock_cap(system)
+        self.cap = clock_cap(model)
         self.now = self.sn.now_slot
-        self.collide = LinearCollision(system, self.sn) if "no_collision" in self.props else None
+        self.collide = LinearCollision(model, self.sn) if "no_collision" in self.props else None
         self.frames: list[Frame] = []
         self.n_sent = 0
 
@@ -131,11 +131,7 @@ class Unrolling:
         if name == "no_collision":
             assert self.collide is not None
             return self.collide.any(s, frame.step.delay)
-        if name == "no_stuck":
-            return self.sn.some_stuck(s)
-        if name == "in_free_space":
-            return self.sn.some_off_free_space(s)
-        raise ValueError(name)
+        return self.sn.bad_state(s, name)
 
     def distinct(self, i: int, j: int) -> z3.BoolRef:
         a, b = self.frames[i].start, self.frames[j].start
@@ -155,7 +151,7 @@ class Unrolling:
                 if (values := rec.chosen(model)) is not None]
 
 
-def counterexample(system: RobotSystem, name: str, depth: int, choices: list[Choice],
+def counterexample(model: Model, name: str, depth: int, choices: list[Choice],
                    engine: str) -> PropertyVerdict:
     """Replay a solver path: its choices in order, then on until the violation shows.
 
@@ -177,13 +173,13 @@ def counterexample(system: RobotSystem, name: str, depth: int, choices: list[Cho
             return 0
 
     horizon = 10**9
-    run = Interpreter(system).run(InOrder(), horizon, engine=engine, stop_on={name})
+    run = Interpreter(model).run(InOrder(), horizon, engine=engine, stop_on={name})
     if not any(v.property == name for v in run.violations):
         raise EngineError(f"{name}: {engine} found a path to a bad state at depth {depth} "
                           "that the interpreter does not reproduce")
     end = max((v.time_ms for v in run.violations if v.property == name), default=0)
-    return replay_counterexample(system, name, depth, run.trace.choices,
-                                 max(system.horizon, end + 1), engine)
+    return replay_counterexample(model, name, depth, run.trace.choices,
+                                 max(model.horizon, end + 1), engine)
 
 
 class FreshQueries:
@@ -209,9 +205,9 @@ class FreshQueries:
 
 
 class KInduction(FreshQueries):
-    def __init__(self, system: RobotSystem, properties: Sequence[str],
+    def __init__(self, model: Model, properties: Sequence[str],
                  progress: Callable[[str], None] | None = None) -> None:
-        self.system = system
+        self.model = model
         self.props = [p for p in properties if p in PROVABLE]
         self.progress = progress or (lambda _m: None)
 
@@ -234,7 +230,7 @@ class KInduction(FreshQueries):
                                              detail=f"k-induction: not proved, "
                                              f"{stopped or 'k limit'} at k = {k} "
                                              f"(no counterexample up to depth {k})")
-        return BmcResult({p: verdicts[p] for p in self.props}, k, self.system.horizon,
+        return BmcResult({p: verdicts[p] for p in self.props}, k, self.model.horizon,
                          False, "k-induction", self.calls, self.solver_s,
                          time.monotonic() - t0, stopped, {})
 
@@ -253,7 +249,7 @@ class KInduction(FreshQueries):
     def _attempt(self, props: list[str], deadline: float | None,
                  max_k: int) -> tuple[dict[str, PropertyVerdict], int, str]:
         """Induct on the conjunction of `props` until a proof, a counterexample or the end."""
-        u = Unrolling(self.system, props)
+        u = Unrolling(self.model, props)
         cons: list[z3.BoolRef] = []
         good: list[z3.BoolRef] = []
         simple: list[z3.BoolRef] = []
@@ -276,7 +272,7 @@ class KInduction(FreshQueries):
                     found = {}
                     for p, term in terms.items():
                         if z3.is_true(model.eval(term, model_completion=True)):
-                            found[p] = counterexample(self.system, p, k,
+                            found[p] = counterexample(self.model, p, k,
                                                       u.choices(model, k), "k-induction")
                     return found, k, ""
                 # step: k good frames from any state on a simple path, then a bad one

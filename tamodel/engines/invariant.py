@@ -37,7 +37,7 @@ from tamodel.engines.explicit import Explorer
 from tamodel.engines.induction import PROVABLE, Frame, FreshQueries, Unrolling
 from tamodel.engines.results import BmcResult, OutOfTime, PropertyVerdict
 from tamodel.engines.symbolic import SymState, Val, as_bool, settle, zb
-from tamodel.system import RobotSystem
+from tamodel.model.model import Model
 
 StateKey = tuple[int, ...]
 
@@ -45,9 +45,9 @@ StateKey = tuple[int, ...]
 class InvariantProof(FreshQueries):
     """Explore every state, then have Z3 check that the set is closed and safe."""
 
-    def __init__(self, system: RobotSystem, properties: Sequence[str],
+    def __init__(self, model: Model, properties: Sequence[str],
                  progress: Callable[[str], None] | None = None) -> None:
-        self.system = system
+        self.model = model
         self.props = list(properties)
         self.progress = progress or (lambda _m: None)
 
@@ -59,7 +59,7 @@ class InvariantProof(FreshQueries):
         """
         t0 = time.monotonic()
         deadline = t0 + timeout if timeout else None
-        explorer = Explorer(self.system, self.props, None, unbounded=True,
+        explorer = Explorer(self.model, self.props, None, unbounded=True,
                             progress=self.progress)
         explorer.collect_states = True
         explored = explorer.run(timeout)
@@ -86,14 +86,14 @@ class InvariantProof(FreshQueries):
                         p, "proved", 1, "forever",
                         detail=f"proved: the {len(states)} explored states are an inductive "
                         "invariant of the symbolic relation")
-        return BmcResult(verdicts, explored.depth, self.system.horizon, False, "invariant",
+        return BmcResult(verdicts, explored.depth, self.model.horizon, False, "invariant",
                          self.calls, self.solver_s, time.monotonic() - t0, stopped,
                          {"states": len(states)})
 
     def certify(self, props: list[str], states: set[StateKey],
                  deadline: float | None) -> dict[str, str]:
         """Check every state's successors; return, per property, why it is not proved."""
-        u = Unrolling(self.system, props)
+        u = Unrolling(self.model, props)
         u.sn.cut_every_firing = False  # the states are concrete: terms fold as in BMC
         u.sn.deadline = deadline
         nv, nc = len(u.cn.bounds), u.cn.n_clocks

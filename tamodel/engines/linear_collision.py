@@ -40,7 +40,7 @@ from tamodel.engines.symbolic import (
     lnot,
     lor,
 )
-from tamodel.system import MOVER, RobotSystem
+from tamodel.model.model import Model, MoveRange, NoCollision
 
 Cell = tuple[int, int]
 
@@ -52,57 +52,39 @@ class Move:
     ms: int  # crossing time
 
 
-def robot_moves(system: RobotSystem, k: int) -> tuple[dict[Cell, list[Move]], set[Cell]]:
-    """Every crossing robot k can make (route tree, both ways, every jitter) by start
-    cell, and every cell it can stand in."""
-    sc = system.scenario
-    cross = system.network.table("CROSS").values
-    jitter = sc.timing.jitter
-    moves: set[Move] = set()
-    cells: set[Cell] = set()
-    for route in system.trees[sc.robots[k].id].routes:
-        cells.update(route.cells)
-        for a, b in zip(route.cells, route.cells[1:], strict=False):
-            diag = int(a[0] != b[0] and a[1] != b[1])
-            base = cross[k * 2 + diag]
-            for t in range(base - jitter, base + jitter + 1):
-                moves.add(Move(a, b, t))
-                moves.add(Move(b, a, t))
-    by_start: dict[Cell, list[Move]] = {}
-    for m in sorted(moves, key=lambda m: (*m.start, *m.end, m.ms)):
-        by_start.setdefault(m.start, []).append(m)
-    return by_start, cells
-
-
 class LinearCollision:
     """Collision terms for a SymbolicNetwork, linear in clocks and the delay.
 
     The candidate moves of a robot are narrowed by what the state fixes: in BMC,
     where only timing is symbolic, cells and crossing times are usually concrete,
     so a term looks at one move per robot; on a fully symbolic state (k-induction)
-    it is a disjunction over every move the route tree allows. The windows
-    themselves are memoized in tamodel.collision_windows.
+    it is a disjunction over every move the route tree allows (the model's
+    `NoCollision` bodies, each crossing with its range of durations, expanded here
+    only to the durations the state allows). The windows themselves are memoized in
+    tamodel.collision_windows.
     """
 
-    def __init__(self, system: RobotSystem, sn: SymbolicNetwork) -> None:
-        self.system = system
+    def __init__(self, model: Model, sn: SymbolicNetwork) -> None:
         self.sn = sn
-        self.moves = [robot_moves(system, k) for k in range(system.n)]
-        cn = sn.cn
-        self.crossing_locs = []
-        for k in range(system.n):
-            p = cn.proc_index[system.process_name(MOVER, k)]
-            self.crossing_locs.append((p, cn.loc_index[p]["Crossing"],
-                                       cn.loc_index[p]["Crossing2"]))
-        self.slots = {nm: cn.var_slot[nm][0] for nm in ("fx", "fy", "tx", "ty", "tcross")}
-        self.mc = cn.clock_slot["mc"][0]
+        collisions = model.prop("no_collision")
+        assert isinstance(collisions, NoCollision)
+        self.bodies = collisions.bodies
+        self.distance2 = collisions.distance2
+        self.by_start: list[dict[Cell, list[MoveRange]]] = []
+        for body in self.bodies:
+            by_start: dict[Cell, list[MoveRange]] = {}
+            for m in body.moves:
+                by_start.setdefault(m.start, []).append(m)
+            self.by_start.append(by_start)
 
     def _var(self, s: SymState, name: str, k: int) -> Val:
-        return s.v[self.slots[name] + k]
+        body = self.bodies[k]
+        var = {"fx": body.source[0], "fy": body.source[1], "tx": body.target[0],
+               "ty": body.target[1], "tcross": body.duration}[name]
+        return self.sn.eval(var, s, {})
 
     def crossing(self, s: SymState, k: int) -> Val:
-        p, c1, c2 = self.crossing_locs[k]
-        return lor(compare("==", s.loc[p], c1), lambda: compare("==", s.loc[p], c2))
+        return self.sn.eval(self.bodies[k].crossing, s, {})
 
     def _at(self, s: SymState, k: int, cell: Cell) -> Val:
         return land(compare("==", self._var(s, "fx", k), cell[0]),
@@ -132,13 +114,14 @@ class LinearCollision:
         if start is not None and all(isinstance(x, int) for x in ends):
             end = (int(ends[0]), int(ends[1]))
             return [Move(start, end, int(ends[2]))] if end != start else []
-        by_start, _ = self.moves[k]
+        by_start = self.by_start[k]
         if start is not None:
-            moves = by_start.get(start, [])
+            ranges = by_start.get(start, [])
         else:
-            moves = [m for c, ms in by_start.items() if self._may(s, k, ("fx", "fy"), c)
-                     for m in ms]
-        return [m for m in moves if self._may(s, k, ("tx", "ty", "tcross"), (*m.end, m.ms))]
+            ranges = [m for c, ms in by_start.items() if self._may(s, k, ("fx", "fy"), c)
+                      for m in ms]
+        return [Move(m.start, m.end, ms) for m in ranges for ms in range(m.ms_lo, m.ms_hi + 1)
+                if self._may(s, k, ("tx", "ty", "tcross"), (*m.end, ms))]
 
     def candidate_cells(self, s: SymState, k: int, near: Cell, reach: int) -> list[Cell]:
         """The cells within `reach` of `near` that robot k may stand in, in s."""
@@ -146,7 +129,7 @@ class LinearCollision:
         if here is not None:
             close = max(abs(here[0] - near[0]), abs(here[1] - near[1])) <= reach
             return [here] if close else []
-        return [c for c in _around(near, reach, self.moves[k][1])
+        return [c for c in _around(near, reach, self.bodies[k].cells)
                 if self._may(s, k, ("fx", "fy"), c)]
 
     def pair(self, s: SymState, delay: Val, a: int, b: int) -> Val:
@@ -154,7 +137,7 @@ class LinearCollision:
 
         A quiescent delay (INF) leaves no crossing robot, so INF never opens a window.
         """
-        d2 = self.system.collision_cells2[a][b]
+        d2 = self.distance2[a][b]
         if self.sn.apart(s, a, b, d2):
             return 0
         self.sn.check_deadline()  # the candidate products below can be large
@@ -164,7 +147,7 @@ class LinearCollision:
         for mover, still, cr_m, cr_s in ((a, b, cross_a, cross_b), (b, a, cross_b, cross_a)):
             if isinstance(cr_m, int) and not cr_m:
                 continue
-            mc = s.c[self.mc + mover]
+            mc = self.sn.eval(self.bodies[mover].clock, s, {})
             for m in self.candidate_moves(s, mover):
                 self.sn.check_deadline()
                 for cell in self.candidate_cells(s, still, m.start, reach):
@@ -177,7 +160,8 @@ class LinearCollision:
                                         partial(compare, ">=", arith("+", mc, delay), w[0])))
         if not (isinstance(cross_a, int) and not cross_a) and \
                 not (isinstance(cross_b, int) and not cross_b):
-            diff = arith("-", s.c[self.mc + a], s.c[self.mc + b])
+            diff = arith("-", self.sn.eval(self.bodies[a].clock, s, {}),
+                         self.sn.eval(self.bodies[b].clock, s, {}))
             moves_b = self.candidate_moves(s, b)
             for ma in self.candidate_moves(s, a):
                 self.sn.check_deadline()
@@ -194,7 +178,7 @@ class LinearCollision:
                                         partial(self._doing, s, b, mb), inside))
         here = self._cell(s, a)
         for ca in [here] if here is not None else sorted(
-                c for c in self.moves[a][1] if self._may(s, a, ("fx", "fy"), c)):
+                c for c in self.bodies[a].cells if self._may(s, a, ("fx", "fy"), c)):
             for cb in self.candidate_cells(s, b, ca, reach):
                 if still_collides(_offset(ca, cb), d2):
                     out = lor(out, _all(lnot(cross_a), lnot(cross_b),
@@ -204,8 +188,9 @@ class LinearCollision:
 
     def any(self, s: SymState, delay: Val) -> Val:
         out: Val = 0
-        for a in range(self.system.n):
-            for b in range(a + 1, self.system.n):
+        n = len(self.bodies)
+        for a in range(n):
+            for b in range(a + 1, n):
                 out = lor(out, partial(self.pair, s, delay, a, b))
         return out
 

@@ -6,8 +6,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from tamodel.model.model import Model
 from tamodel.simulate import Interpreter, ListChooser, ReplayError, Run
-from tamodel.system import RobotSystem
 from tamodel.trace import Choice
 
 
@@ -59,7 +59,7 @@ class BmcResult:
 
 
 
-def replay_counterexample(system: RobotSystem, name: str, depth: int, choices: Sequence[Choice],
+def replay_counterexample(model: Model, name: str, depth: int, choices: Sequence[Choice],
                           horizon: int, engine: str) -> PropertyVerdict:
     """Re-run an engine's choices in the interpreter; the re-run must show the violation.
 
@@ -67,7 +67,7 @@ def replay_counterexample(system: RobotSystem, name: str, depth: int, choices: S
     replays by construction; a disagreement is an EngineError (a tamodel bug).
     """
     try:
-        run = Interpreter(system).run(ListChooser(choices, strict=True), horizon, engine=engine,
+        run = Interpreter(model).run(ListChooser(choices, strict=True), horizon, engine=engine,
                                       stop_on={name})
     except ReplayError as e:
         raise EngineError(f"{name}: the counterexample does not replay: {e}") from None

@@ -31,7 +31,7 @@ from typing import Any, TypeAlias
 
 import z3
 
-from tamodel.model.compiled import CompiledNetwork, ModelError, c_div, c_mod, clock_bounds
+from tamodel.model.compiled import ModelError, c_div, c_mod, clock_bounds
 from tamodel.model.expr import (
     ARITH,
     COMPARE,
@@ -46,12 +46,13 @@ from tamodel.model.expr import (
     Sel,
     Table,
     Var,
+    Walker,
     children,
     substitute,
     substitute_target,
 )
+from tamodel.model.model import BadState, Deadline, Model, NoCollision, NoCycle
 from tamodel.model.network import Edge
-from tamodel.system import RobotSystem, controller_in, in_free_space_expr, position_exprs
 
 Val: TypeAlias = Any  # an int, or a z3.ExprRef (z3 ships no type stubs)
 INF = 10**9
@@ -313,11 +314,12 @@ class StepResult:
 class SymbolicNetwork:
     """Evaluates the network's expressions and edges on SymStates."""
 
-    def __init__(self, system: RobotSystem, rounds: int = DEFAULT_ROUNDS) -> None:
+    def __init__(self, model: Model, rounds: int = DEFAULT_ROUNDS) -> None:
         reset_caches()
-        self.system = system
-        self.cn = CompiledNetwork(system.network)
-        self.net = system.network
+        self.model = model
+        self.n = len(model.robots)
+        self.cn = model.compiled
+        self.net = model.network
         self.rounds = rounds
         self.constraints: list[z3.BoolRef] = []
         self.fresh = 0
@@ -346,11 +348,21 @@ class SymbolicNetwork:
              for loc in p.template.locations]
             for k, p in enumerate(self.procs)
         ]
-        robots = system.scenario.robots
-        self.position = [position_exprs(k, r.id) for k, r in enumerate(robots)]
-        self.free_space = [in_free_space_expr(k, system.scenario.map.width)
-                           for k in range(len(robots))]
-        self.now_slot = self.cn.clock_slot["now"][0]
+        props = {p.name: p for p in model.properties}
+        collisions = props["no_collision"]
+        assert isinstance(collisions, NoCollision)
+        self.bodies = collisions.bodies
+        self.distance2 = collisions.distance2
+        self.position = [b.position() for b in self.bodies]
+        self.bad = {p.name: [c.bad for c in p.cases] for p in model.properties
+                    if isinstance(p, BadState)}
+        goal = props["all_reach"]
+        assert isinstance(goal, Deadline)
+        self.goal = goal.goal
+        cycle = props["no_livelock"]
+        assert isinstance(cycle, NoCycle)
+        # absolute time: never reset, so not part of a state's identity (lassos, induction)
+        self.now_slot = self.cn.clock_slot[cycle.ignore_clocks[0]][0]
         self.deadline: float | None = None
         # name the state after every firing: on a fully symbolic state (k-induction)
         # the ITE nests of eight rounds would otherwise grow beyond what Z3 can digest
@@ -499,50 +511,8 @@ class SymbolicNetwork:
         return "v", (base, size, idx)
 
     def eval(self, e: Expr, s: SymState, sels: dict[str, Val]) -> Val:
-        if isinstance(e, Const):
-            return e.value
-        if isinstance(e, Var):
-            _, where = self.slot(e, s, sels)
-            if isinstance(where, tuple):
-                base, size, idx = where
-                possible = self.values(idx) if not _leaves(idx) else None
-                slots = sorted(j for j in possible if 0 <= j < size) if possible else []
-                if not slots:
-                    slots = list(range(size))
-                out: Val = s.v[base + slots[-1]]
-                for j in reversed(slots[:-1]):
-                    out = ite(compare("==", idx, j), s.v[base + j], out)
-                return out
-            return s.v[where]
-        if isinstance(e, Clock):
-            return s.c[self.cn.clock_index(e)]
-        if isinstance(e, Table):
-            return self.table(e.name, self.eval(e.index, s, sels))
-        if isinstance(e, Sel):
-            return sels[e.name]
-        if isinstance(e, InLoc):
-            k = self.cn.proc_index[e.process]
-            return compare("==", s.loc[k], self.cn.loc_index[k][e.location])
-        if isinstance(e, Not):
-            return lnot(self.eval(e.a, s, sels))
-        if isinstance(e, Ite):
-            c = as_bool(self.eval(e.cond, s, sels))
-            if isinstance(c, int):
-                return self.eval(e.then if c else e.other, s, sels)
-            return ite(c, self.eval(e.then, s, sels), self.eval(e.other, s, sels))
-        if isinstance(e, BinOp):
-            if e.op == "&&":
-                return land(self.eval(e.a, s, sels), lambda: self.eval(e.b, s, sels))
-            if e.op == "||":
-                return lor(self.eval(e.a, s, sels), lambda: self.eval(e.b, s, sels))
-            a, b = self.eval(e.a, s, sels), self.eval(e.b, s, sels)
-            if e.op in COMPARE:
-                return compare(e.op, a, b)
-            if e.op in ARITH:
-                return arith(e.op, a, b)
-        if isinstance(e, Param):
-            raise ModelError(f"unsubstituted parameter {e.name}")
-        raise ModelError(f"cannot evaluate {e!r}")
+        """The value of e in s, partially evaluated (see the module docstring)."""
+        return _SymEval(self, s, sels).walk(e)
 
     # -- one instant --------------------------------------------------------------------
     def initial(self) -> SymState:
@@ -666,7 +636,7 @@ class SymbolicNetwork:
         R0 -> R1 enters the disc |r| < d iff (cases on where the nearest point lies)
         m*|R|^2 < n*Q^2 for an end point, or m*(R0 x W)^2 < n*Q^2*|W|^2 inside.
         """
-        d2 = self.system.collision_cells2[a][b]
+        d2 = self.distance2[a][b]
         if self.apart(a_state, a, b, d2):
             return 0
         n, m = d2.numerator, d2.denominator
@@ -710,10 +680,11 @@ class SymbolicNetwork:
         boxes = []
         for k in (a, b):
             box = []
-            for names in (("fx", "tx"), ("fy", "ty")):
+            body = self.bodies[k]
+            for ends in zip(body.source, body.target, strict=True):
                 vals: set[int] = set()
-                for nm in names:
-                    got = self.values(s.v[self.cn.var_slot[nm][0] + k])
+                for var in ends:
+                    got = self.values(self.eval(var, s, {}))
                     if got is None:
                         return False
                     vals |= got
@@ -722,29 +693,15 @@ class SymbolicNetwork:
         gaps = [max(0, lb - ha, la - hb) for (la, ha), (lb, hb) in zip(*boxes, strict=True)]
         return bool(sum(g * g for g in gaps) >= d2)
 
-    def stuck(self, s: SymState, k: int) -> Val:
-        rid = self.system.scenario.robots[k].id
-        return self.eval(controller_in(rid, "Stuck"), s, {})
-
     def done(self, s: SymState, k: int) -> Val:
-        rid = self.system.scenario.robots[k].id
-        return self.eval(controller_in(rid, "Done"), s, {})
+        """Robot k is at its goal (all_reach's goal, no_livelock's progress)."""
+        return self.eval(self.goal[k], s, {})
 
-    def in_free_space(self, s: SymState, k: int) -> Val:
-        return self.eval(self.free_space[k], s, {})
-
-    def some_stuck(self, s: SymState) -> Val:
-        """no_stuck is violated in s."""
+    def bad_state(self, s: SymState, name: str) -> Val:
+        """The bad-state property `name` is violated in s (some robot's case holds)."""
         out: Val = 0
-        for r in range(self.system.n):
-            out = lor(out, partial(self.stuck, s, r))
-        return out
-
-    def some_off_free_space(self, s: SymState) -> Val:
-        """in_free_space is violated in s."""
-        out: Val = 0
-        for r in range(self.system.n):
-            out = lor(out, lnot(self.in_free_space(s, r)))
+        for bad in self.bad[name]:
+            out = lor(out, partial(self.eval, bad, s, {}))
         return out
 
     # -- cut points ------------------------------------------------------------------------
@@ -845,3 +802,71 @@ def _collides_int(xa0: int, ya0: int, xb0: int, yb0: int, xa1: int, ya1: int, xb
         return m * (r1x * r1x + r1y * r1y) < lim
     cross = r0x * wy - r0y * wx
     return m * cross * cross < lim * (wx * wx + wy * wy)
+
+
+class _SymEval(Walker[Val]):
+    """One expression over a SymState: Python ints where known, Z3 terms where not.
+
+    `&&`/`||` short-circuit (the right operand is built only if the left may let it
+    matter), as the interpreter evaluates them; an array read at a symbolic index is a
+    case split over the index's possible values.
+    """
+
+    def __init__(self, sn: SymbolicNetwork, s: SymState, sels: dict[str, Val]) -> None:
+        self.sn, self.s, self.sels = sn, s, sels
+
+    def const(self, e: Const) -> Val:
+        return e.value
+
+    def var(self, e: Var) -> Val:
+        s = self.s
+        _, where = self.sn.slot(e, s, self.sels)
+        if not isinstance(where, tuple):
+            return s.v[where]
+        base, size, idx = where
+        possible = self.sn.values(idx) if not _leaves(idx) else None
+        slots = sorted(j for j in possible if 0 <= j < size) if possible else []
+        if not slots:
+            slots = list(range(size))
+        out: Val = s.v[base + slots[-1]]
+        for j in reversed(slots[:-1]):
+            out = ite(compare("==", idx, j), s.v[base + j], out)
+        return out
+
+    def clock(self, e: Clock) -> Val:
+        return self.s.c[self.sn.cn.clock_index(e)]
+
+    def table(self, e: Table) -> Val:
+        return self.sn.table(e.name, self.walk(e.index))
+
+    def sel(self, e: Sel) -> Val:
+        return self.sels[e.name]
+
+    def inloc(self, e: InLoc) -> Val:
+        cn = self.sn.cn
+        k = cn.proc_index[e.process]
+        return compare("==", self.s.loc[k], cn.loc_index[k][e.location])
+
+    def not_(self, e: Not) -> Val:
+        return lnot(self.walk(e.a))
+
+    def ite(self, e: Ite) -> Val:
+        c = as_bool(self.walk(e.cond))
+        if isinstance(c, int):
+            return self.walk(e.then if c else e.other)
+        return ite(c, self.walk(e.then), self.walk(e.other))
+
+    def binop(self, e: BinOp) -> Val:
+        if e.op == "&&":
+            return land(self.walk(e.a), lambda: self.walk(e.b))
+        if e.op == "||":
+            return lor(self.walk(e.a), lambda: self.walk(e.b))
+        a, b = self.walk(e.a), self.walk(e.b)
+        if e.op in COMPARE:
+            return compare(e.op, a, b)
+        if e.op in ARITH:
+            return arith(e.op, a, b)
+        raise ModelError(f"cannot evaluate {e!r}")
+
+    def param(self, e: Param) -> Val:
+        raise ModelError(f"unsubstituted parameter {e.name}")

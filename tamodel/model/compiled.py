@@ -10,7 +10,7 @@ The semantics are those stated in `tamodel.model.network`.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 from tamodel.model.expr import (
@@ -26,6 +26,8 @@ from tamodel.model.expr import (
     Sel,
     Table,
     Var,
+    Walker,
+    children,
     substitute,
     substitute_target,
 )
@@ -70,6 +72,9 @@ def c_mod(a: int, b: int) -> int:
     return a - b * c_div(a, b)
 
 
+MAX_EVENTS_PER_INSTANT = 10_000
+
+
 @dataclass(frozen=True)
 class CompiledEdge:
     process: int
@@ -82,6 +87,34 @@ class CompiledEdge:
     select_names: tuple[str, ...]
     select_ranges: tuple[range, ...]
     reads_clock: bool
+
+
+Options = list[tuple[CompiledEdge, tuple[int, ...]]]
+# which of an edge's select bindings to follow: (state, process, options) -> indices
+Chooser = Callable[[State, int, Options], Sequence[int]]
+
+
+@dataclass(frozen=True, slots=True)
+class Fired:
+    """One edge fired in an instant; `prev` links to the one before (shared by branches)."""
+
+    process: int
+    edge: CompiledEdge
+    values: tuple[int, ...]
+    chosen: bool  # the edge had several select bindings and this one was chosen
+    prev: Fired | None
+
+    def history(self) -> list[Fired]:
+        """Every firing of the instant up to this one, oldest first."""
+        out: list[Fired] = []
+        node: Fired | None = self
+        while node is not None:
+            out.append(node)
+            node = node.prev
+        return out[::-1]
+
+    def select_values(self) -> dict[str, int]:
+        return dict(zip(self.edge.select_names, self.values, strict=True))
 
 
 class CompiledNetwork:
@@ -129,6 +162,7 @@ class CompiledNetwork:
                 )
             self.invariants.append(invs)
             self.inv_bounds.append(bounds)
+        self._evaluators: dict[Expr, Callable[..., int]] = {}
         self.priority_order = sorted(
             range(len(net.processes)), key=lambda k: (-net.processes[k].priority, k)
         )
@@ -144,52 +178,19 @@ class CompiledNetwork:
 
     def source(self, e: Expr) -> str:
         """Python source for an expression over `v` (variables), `c` (clocks), `L` (locations)."""
-        if isinstance(e, Const):
-            return str(e.value)
-        if isinstance(e, Var):
-            base, size = self.var_slot[e.name]
-            if e.index is None:
-                return f"v[{base}]"
-            if isinstance(e.index, Const):
-                return f"v[{base + _ix(e.index.value, size)}]"
-            return f"v[{base}+_ix({self.source(e.index)},{size})]"
-        if isinstance(e, Clock):
-            return f"c[{self.clock_index(e)}]"
-        if isinstance(e, Table):
-            n = len(self.tables[e.name])
-            if isinstance(e.index, Const):
-                return str(self.tables[e.name][_ix(e.index.value, n)])
-            return f"T_{e.name}[_ix({self.source(e.index)},{n})]"
-        if isinstance(e, Sel):
-            return "s_" + e.name
-        if isinstance(e, Param):
-            raise ModelError(f"unsubstituted parameter {e.name}")
-        if isinstance(e, InLoc):
-            k = self.proc_index[e.process]
-            return f"(1 if L[{k}]=={self.loc_index[k][e.location]} else 0)"
-        if isinstance(e, Not):
-            return f"(0 if {self.source(e.a)} else 1)"
-        if isinstance(e, Ite):
-            return f"({self.source(e.then)} if {self.source(e.cond)} else {self.source(e.other)})"
-        if isinstance(e, BinOp):
-            a, b = self.source(e.a), self.source(e.b)
-            if e.op in COMPARE:
-                return f"(1 if {a}{e.op}{b} else 0)"
-            if e.op == "&&":
-                return f"(1 if {a} and {b} else 0)"
-            if e.op == "||":
-                return f"(1 if {a} or {b} else 0)"
-            if e.op == "/":
-                return f"c_div({a},{b})"
-            if e.op == "%":
-                return f"c_mod({a},{b})"
-            return f"({a}{e.op}{b})"
-        raise ModelError(f"cannot compile {e!r}")
+        return _PythonSource(self).walk(e)
 
     def function(self, e: Expr, sels: Sequence[str] = ()) -> Callable[..., int]:
         args = ", ".join(["v", "c", "L"] + ["s_" + s for s in sels])
         fn: Callable[..., int] = eval(f"lambda {args}: {self.source(e)}", self.env)
         return fn
+
+    def evaluate(self, e: Expr, s: State) -> int:
+        """The value of e in s (compiled on first use, then reused)."""
+        fn = self._evaluators.get(e)
+        if fn is None:
+            fn = self._evaluators[e] = self.function(e)
+        return fn(s.v, s.c, s.loc)
 
     def _edge(self, k: int, j: int, proc: Process, edge: Edge) -> CompiledEdge:
         args = dict(proc.args)
@@ -283,6 +284,41 @@ class CompiledNetwork:
                 return k, options
         return None
 
+    def instant(self, s: State, choose: Chooser) -> Iterator[tuple[State, Fired | None]]:
+        """Every way the events due now can fire: the one instant loop of every backend.
+
+        Fires the highest-priority enabled process again and again until none is
+        enabled (the network semantics above). Where an edge has several select
+        bindings, `choose` names the option indices to follow: one for a run (the
+        interpreter), all of them for an exhaustive search (the explicit engine),
+        which then gets one end state per branch, depth-first, the first option last
+        (so a search and a run that takes option 0 see the same first branch).
+        Each end state comes with the edges fired to reach it, newest first.
+        """
+        work: list[tuple[State, Fired | None]] = [(s, None)]
+        while work:
+            st, log = work.pop()
+            for _ in range(MAX_EVENTS_PER_INSTANT):
+                nxt = self.next_process(st)
+                if nxt is None:
+                    yield st, log
+                    break
+                k, options = nxt
+                if len(options) == 1:
+                    ce, values = options[0]
+                    log = Fired(k, ce, values, False, log)
+                    st = self.fire(st, ce, values)
+                    continue
+                picks = choose(st, k, options)
+                for j in picks[1:]:
+                    ce, values = options[j]
+                    work.append((self.fire(st, ce, values), Fired(k, ce, values, True, log)))
+                ce, values = options[picks[0]]
+                log = Fired(k, ce, values, True, log)
+                st = self.fire(st, ce, values)
+            else:
+                raise ModelError(f"more than {MAX_EVENTS_PER_INSTANT} events at {st.time} ms")
+
     def fire(self, s: State, ce: CompiledEdge, values: tuple[int, ...]) -> State:
         t = s.copy()
         ce.update(t.v, t.c, t.loc, *values)
@@ -330,8 +366,67 @@ def clock_bounds(inv: Expr) -> list[tuple[Clock, Expr]]:
 
 
 def reads_clock(e: Expr) -> bool:
-    from tamodel.model.expr import children
-
     if isinstance(e, Clock):
         return True
     return any(reads_clock(x) for x in children(e))
+
+
+class _PythonSource(Walker[str]):
+    """An expression as Python source over the flat state of a CompiledNetwork.
+
+    `&&`/`||` short-circuit left to right, as in UPPAAL and C; a read out of an array's
+    or table's range raises ModelError (a guard can protect a read by testing first).
+    """
+
+    def __init__(self, cn: CompiledNetwork) -> None:
+        self.cn = cn
+
+    def const(self, e: Const) -> str:
+        return str(e.value)
+
+    def var(self, e: Var) -> str:
+        base, size = self.cn.var_slot[e.name]
+        if e.index is None:
+            return f"v[{base}]"
+        if isinstance(e.index, Const):
+            return f"v[{base + _ix(e.index.value, size)}]"
+        return f"v[{base}+_ix({self.walk(e.index)},{size})]"
+
+    def clock(self, e: Clock) -> str:
+        return f"c[{self.cn.clock_index(e)}]"
+
+    def table(self, e: Table) -> str:
+        values = self.cn.tables[e.name]
+        if isinstance(e.index, Const):
+            return str(values[_ix(e.index.value, len(values))])
+        return f"T_{e.name}[_ix({self.walk(e.index)},{len(values)})]"
+
+    def sel(self, e: Sel) -> str:
+        return "s_" + e.name
+
+    def param(self, e: Param) -> str:
+        raise ModelError(f"unsubstituted parameter {e.name}")
+
+    def inloc(self, e: InLoc) -> str:
+        k = self.cn.proc_index[e.process]
+        return f"(1 if L[{k}]=={self.cn.loc_index[k][e.location]} else 0)"
+
+    def not_(self, e: Not) -> str:
+        return f"(0 if {self.walk(e.a)} else 1)"
+
+    def ite(self, e: Ite) -> str:
+        return f"({self.walk(e.then)} if {self.walk(e.cond)} else {self.walk(e.other)})"
+
+    def binop(self, e: BinOp) -> str:
+        a, b = self.walk(e.a), self.walk(e.b)
+        if e.op in COMPARE:
+            return f"(1 if {a}{e.op}{b} else 0)"
+        if e.op == "&&":
+            return f"(1 if {a} and {b} else 0)"
+        if e.op == "||":
+            return f"(1 if {a} or {b} else 0)"
+        if e.op == "/":
+            return f"c_div({a},{b})"
+        if e.op == "%":
+            return f"c_mod({a},{b})"
+        return f"({a}{e.op}{b})"

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Union
+from typing import Generic, TypeVar, Union
 
 ExprLike = Union["Expr", int, bool]
 
@@ -207,6 +207,101 @@ def all_of(xs: Iterable[ExprLike]) -> Expr:
     return And(*xs)
 
 
+T = TypeVar("T")
+
+
+class Walker(Generic[T]):
+    """One walk over the expression language for every backend (in the manner of CoSA's
+    printers): a subclass overrides `const`, `var`, ... for the node kinds, and `walk`
+    dispatches on the node's class. The compiler to Python, the Z3 encoder, parameter
+    substitution, the static model check and the exporters' printers all walk this way,
+    so a new node kind is one method in each, never a missed `isinstance` branch.
+    """
+
+    def walk(self, e: Expr) -> T:
+        out: T = getattr(self, _METHOD[type(e)])(e)
+        return out
+
+    def const(self, e: Const) -> T:
+        raise NotImplementedError(type(self).__name__ + ".const")
+
+    def var(self, e: Var) -> T:
+        raise NotImplementedError(type(self).__name__ + ".var")
+
+    def clock(self, e: Clock) -> T:
+        raise NotImplementedError(type(self).__name__ + ".clock")
+
+    def table(self, e: Table) -> T:
+        raise NotImplementedError(type(self).__name__ + ".table")
+
+    def param(self, e: Param) -> T:
+        raise NotImplementedError(type(self).__name__ + ".param")
+
+    def sel(self, e: Sel) -> T:
+        raise NotImplementedError(type(self).__name__ + ".sel")
+
+    def binop(self, e: BinOp) -> T:
+        raise NotImplementedError(type(self).__name__ + ".binop")
+
+    def not_(self, e: Not) -> T:
+        raise NotImplementedError(type(self).__name__ + ".not_")
+
+    def ite(self, e: Ite) -> T:
+        raise NotImplementedError(type(self).__name__ + ".ite")
+
+    def inloc(self, e: InLoc) -> T:
+        raise NotImplementedError(type(self).__name__ + ".inloc")
+
+
+# the Walker method for each node class (looked up on the subclass, so overrides apply)
+_METHOD: dict[type, str] = {
+    Const: "const", Var: "var", Clock: "clock", Table: "table", Param: "param", Sel: "sel",
+    BinOp: "binop", Not: "not_", Ite: "ite", InLoc: "inloc",
+}
+
+
+class Rebuild(Walker[Expr]):
+    """The identity walk that rebuilds every node: subclass it to rewrite some nodes."""
+
+    def const(self, e: Const) -> Expr:
+        return e
+
+    def var(self, e: Var) -> Expr:
+        return Var(e.name, self.walk(e.index)) if e.index is not None else e
+
+    def clock(self, e: Clock) -> Expr:
+        return Clock(e.name, self.walk(e.index)) if e.index is not None else e
+
+    def table(self, e: Table) -> Expr:
+        return Table(e.name, self.walk(e.index))
+
+    def param(self, e: Param) -> Expr:
+        return e
+
+    def sel(self, e: Sel) -> Expr:
+        return e
+
+    def binop(self, e: BinOp) -> Expr:
+        return BinOp(e.op, self.walk(e.a), self.walk(e.b))
+
+    def not_(self, e: Not) -> Expr:
+        return Not(self.walk(e.a))
+
+    def ite(self, e: Ite) -> Expr:
+        return Ite(self.walk(e.cond), self.walk(e.then), self.walk(e.other))
+
+    def inloc(self, e: InLoc) -> Expr:
+        return e
+
+
+class _Substitute(Rebuild):
+    def __init__(self, params: dict[str, int]) -> None:
+        self.params = params
+
+    def param(self, e: Param) -> Expr:
+        return Const(self.params[e.name]) if e.name in self.params else e
+
+
 def children(e: Expr) -> tuple[Expr, ...]:
     """Direct sub-expressions, for generic walks (free variables, printers)."""
     if isinstance(e, BinOp):
@@ -224,26 +319,11 @@ def children(e: Expr) -> tuple[Expr, ...]:
 
 def substitute_target(t: Var | Clock, params: dict[str, int]) -> Var | Clock:
     """substitute() for an assignment target, keeping its type."""
-    index = substitute(t.index, params) if t.index is not None else None
-    return Var(t.name, index) if isinstance(t, Var) else Clock(t.name, index)
+    out = substitute(t, params)
+    assert isinstance(out, (Var, Clock))
+    return out
 
 
 def substitute(e: Expr, params: dict[str, int]) -> Expr:
     """Replace template parameters by constants (instantiating a template)."""
-    if isinstance(e, Param):
-        return Const(params[e.name]) if e.name in params else e
-    if isinstance(e, BinOp):
-        return BinOp(e.op, substitute(e.a, params), substitute(e.b, params))
-    if isinstance(e, Not):
-        return Not(substitute(e.a, params))
-    if isinstance(e, Ite):
-        return Ite(
-            substitute(e.cond, params), substitute(e.then, params), substitute(e.other, params)
-        )
-    if isinstance(e, Var):
-        return Var(e.name, substitute(e.index, params) if e.index is not None else None)
-    if isinstance(e, Clock):
-        return Clock(e.name, substitute(e.index, params) if e.index is not None else None)
-    if isinstance(e, Table):
-        return Table(e.name, substitute(e.index, params))
-    return e
+    return _Substitute(params).walk(e)

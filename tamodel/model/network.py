@@ -20,9 +20,9 @@ Semantics (DESIGN §6, recorded in DESIGN-NOTES.md):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
-from tamodel.model.expr import TRUE, Clock, Expr, Var
+from tamodel.model.expr import TRUE, Clock, Expr, Var, children
 
 
 @dataclass(frozen=True)
@@ -75,12 +75,23 @@ class Select:
 
 @dataclass(frozen=True)
 class Edge:
+    """An edge; `urgent` ones fire as soon as their guard holds, with no time passing.
+
+    Every edge of this network is eager: an urgent one (its guard reads no clock) fires
+    the instant it is enabled; a timed one (`x == e`) sits on a location whose
+    invariant `x <= e` makes it fire exactly then. `Template` fills in `urgent` from the
+    guard and a unique `id` ("Mover.e3") when the builder leaves them out, so that a
+    trace imported from SPIN or UPPAAL can name the edge it took.
+    """
+
     src: str
     dst: str
     guard: Expr = TRUE
     updates: tuple[Assign, ...] = ()
     selects: tuple[Select, ...] = ()
     label: str = ""  # the event kind shown in traces: arrive, scan, decide-move, ...
+    id: str = ""
+    urgent: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -100,6 +111,13 @@ class Template:
     priority: int
     params: tuple[str, ...] = ("i",)
     comment: str = ""
+
+    def __post_init__(self) -> None:
+        edges = tuple(
+            replace(e, id=e.id or f"{self.name}.e{j}",
+                    urgent=(not _reads_clock(e.guard)) if e.urgent is None else e.urgent)
+            for j, e in enumerate(self.edges))
+        object.__setattr__(self, "edges", edges)
 
     def location(self, name: str) -> Location:
         for loc in self.locations:
@@ -148,3 +166,7 @@ class Network:
             if p.name == name:
                 return p
         raise KeyError(name)
+
+
+def _reads_clock(e: Expr) -> bool:
+    return isinstance(e, Clock) or any(_reads_clock(x) for x in children(e))
