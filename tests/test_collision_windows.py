@@ -4,7 +4,7 @@ Every claim of tamodel.collision_windows is checked against an independent exact
 brute force (the minimum of the convex squared distance over the real interval, in
 Fractions, straight from the motion definitions), against dense sampling of the motions
 (which can only under-detect), against the model's own exact segment test
-(`symbolic._collides_int`), and against hand-computed cases.
+(`exact_collision.collides_int`), and against hand-computed cases.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from tamodel.collision_windows import (
     still_collides,
     still_window,
 )
-from tamodel.engines.symbolic import _collides_int
+from tamodel.engines.exact_collision import collides_int
 
 # (0.2 m / 0.255 m)^2 as the model builds it (NoCollision.distance2) = 1600/2601.
 D2 = (Fraction(repr(0.2)) / Fraction(repr(0.255))) ** 2
@@ -145,7 +145,7 @@ def test_still_window_against_exact_minimum_and_sampling() -> None:
 
 
 def test_still_window_agrees_with_model_segment_test() -> None:
-    """_collides_int decides one delay segment exactly; positions are X/D."""
+    """collides_int decides one delay segment exactly; positions are X/D."""
     rng = random.Random(11)
     for _ in range(4000):
         u = rng.choice(DIRECTIONS)
@@ -155,7 +155,7 @@ def test_still_window_agrees_with_model_segment_test() -> None:
         c = rng.randint(0, t)
         d = rng.choice((c, rng.randint(c, t), min(t, c + rng.randint(0, 5))))
         # a: u*c/t -> u*d/t (D = t); b stands at e (D = 1)
-        exact = _collides_int(u[0] * c, u[1] * c, e[0], e[1], u[0] * d, u[1] * d, e[0], e[1],
+        exact = collides_int(u[0] * c, u[1] * c, e[0], e[1], u[0] * d, u[1] * d, e[0], e[1],
                               t, 1, d2.numerator, d2.denominator)
         assert window_hits(still_window(u, t, e, d2), c, d) == exact, (u, e, t, d2, c, d)
 
@@ -236,7 +236,7 @@ def test_crossing_deltas_agree_with_model_segment_test() -> None:
             # a at u*tau/ta (D = ta); b at e + v*(tau - delta)/tb (D = tb)
             b0 = (e[0] * tb + v[0] * (lo - delta), e[1] * tb + v[1] * (lo - delta))
             b1 = (e[0] * tb + v[0] * (hi - delta), e[1] * tb + v[1] * (hi - delta))
-            exact = _collides_int(u[0] * lo, u[1] * lo, *b0, u[0] * hi, u[1] * hi, *b1,
+            exact = collides_int(u[0] * lo, u[1] * lo, *b0, u[0] * hi, u[1] * hi, *b1,
                                   ta, tb, d2.numerator, d2.denominator)
             assert (delta in hit) == exact, (u, ta, v, tb, e, d2, delta)
 

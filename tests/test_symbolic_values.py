@@ -1,4 +1,4 @@
-"""The value sets the symbolic relation computes for its terms (SymbolicNetwork.values).
+"""The value sets the symbolic relation computes for its terms (ValueSets.values).
 
 They decide how a table is read at a symbolic index and when two robots are too far
 apart for the exact collision test, so they must contain every value a term can
@@ -14,6 +14,7 @@ import pytest
 import z3
 
 from tamodel.engines.bmc import Bmc
+from tamodel.engines.exact_collision import apart
 from tamodel.engines.symbolic import SymState
 from tamodel.scenario_loader import load_scenario
 from tamodel.system import build_system
@@ -38,7 +39,7 @@ def test_value_sets_contain_every_value_the_solver_allows(name: str, steps: int)
         solver = z3.Solver()
         solver.add(*sn.constraints)
         for x in symbolic_values(res.state):
-            possible = sn.values(x)
+            possible = sn.sets.values(x)
             if possible is None:
                 continue
             checked += 1
@@ -56,8 +57,8 @@ def test_far_apart_robots_skip_the_exact_collision_test() -> None:
     state = sn.step(sn.initial(), 0).state
     assert not state.concrete()
     pairs = [(a, b) for a in range(system.n) for b in range(a + 1, system.n)]
-    apart = [p for p in pairs if sn.apart(state, *p, sn.distance2[p[0]][p[1]])]
-    assert len(apart) >= 8
+    apart_pairs = [p for p in pairs if apart(sn, state, *p)]
+    assert len(apart_pairs) >= 8
     # and never for robots that are close: every robot next to itself, moved one cell
     for a in range(system.n):
-        assert not sn.apart(state, a, a, sn.distance2[a][a])
+        assert not apart(sn, state, a, a)

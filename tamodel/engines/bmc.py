@@ -22,6 +22,7 @@ from functools import partial
 
 import z3
 
+from tamodel.engines.exact_collision import ExactCollision
 from tamodel.engines.linear_collision import LinearCollision
 from tamodel.engines.results import (
     BmcResult,
@@ -30,21 +31,8 @@ from tamodel.engines.results import (
     PropertyVerdict,
     replay_counterexample,
 )
-from tamodel.engines.symbolic import (
-    INF,
-    SelectRecord,
-    SymbolicNetwork,
-    SymState,
-    Val,
-    arith,
-    as_bool,
-    compare,
-    land,
-    lnot,
-    lor,
-    settle,
-    zb,
-)
+from tamodel.engines.symbolic import SelectRecord, SymbolicNetwork, SymState
+from tamodel.engines.values import INF, Val, as_bool, land, lnot, lor, settle, zb
 from tamodel.model.model import Model
 from tamodel.trace import Choice
 
@@ -60,6 +48,7 @@ class Bmc:
         self.props = list(properties)
         self.horizon = model.horizon if horizon is None else horizon
         self.sn = SymbolicNetwork(model)
+        self.alg = self.sn.alg
         self.solver = z3.Solver()
         self.n_constraints = 0
         self.selects: list[SelectRecord] = []
@@ -69,6 +58,7 @@ class Bmc:
         self.history: list[SymState] = []
         # "exact": the polynomial segment test; "linear": precomputed windows (DESIGN §7)
         self.linear = LinearCollision(model, self.sn) if collision == "linear" else None
+        self.exact = ExactCollision(self.sn)
 
     # -- solver -----------------------------------------------------------------------
     def _sync(self) -> None:
@@ -108,11 +98,7 @@ class Bmc:
         if "no_collision" in self.props and self.linear is not None:
             out["no_collision"] = self.linear.any(state, delay)
         elif "no_collision" in self.props:
-            term: Val = 0
-            for a in range(n):
-                for b in range(a + 1, n):
-                    term = lor(term, partial(sn.collision, state, after, a, b))
-            out["no_collision"] = term
+            out["no_collision"] = self.exact.any(state, after)
         for name in sn.bad:
             if name in self.props:
                 out[name] = sn.bad_state(state, name)
@@ -120,8 +106,9 @@ class Bmc:
             all_done: Val = 1
             for r in range(n):
                 all_done = land(all_done, partial(sn.done, state, r))
-            crosses = land(compare("<=", state.time, self.horizon),
-                           compare(">", arith("+", state.time, delay), self.horizon))
+            alg = self.alg
+            crosses = land(alg.compare("<=", state.time, self.horizon),
+                           alg.compare(">", alg.arith("+", state.time, delay), self.horizon))
             out["all_reach"] = land(crosses, lnot(all_done))
         if "no_livelock" in self.props:
             out["no_livelock"] = self._lasso(state, k)
@@ -137,10 +124,10 @@ class Bmc:
         for old in self.history:
             same: Val = 1
             for x, y in zip(old.v + old.loc, state.v + state.loc, strict=True):
-                same = land(same, partial(compare, "==", x, y))
+                same = land(same, partial(self.alg.compare, "==", x, y))
             for j, (x, y) in enumerate(zip(old.c, state.c, strict=True)):
                 if j != now:
-                    same = land(same, partial(compare, "==", x, y))
+                    same = land(same, partial(self.alg.compare, "==", x, y))
             term = lor(term, same)
         self.history.append(state)
         return land(some_not_done, term)
@@ -179,8 +166,8 @@ class Bmc:
                         open_props.remove(name)
                 if stopped:
                     break
-                quiescent = compare("==", res.delay, INF)
-                before_horizon = compare("<=", res.after.time, self.horizon)
+                quiescent = self.alg.compare("==", res.delay, INF)
+                before_horizon = self.alg.compare("<=", res.after.time, self.horizon)
                 live = land(lnot(quiescent), before_horizon)
                 r = self._check(live, deadline)
                 if r is None:

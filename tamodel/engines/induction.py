@@ -39,16 +39,8 @@ from tamodel.engines.results import (
     PropertyVerdict,
     replay_counterexample,
 )
-from tamodel.engines.symbolic import (
-    StepResult,
-    SymbolicNetwork,
-    SymState,
-    Val,
-    compare,
-    ite,
-    lor,
-    zb,
-)
+from tamodel.engines.symbolic import StepResult, SymbolicNetwork, SymState
+from tamodel.engines.values import Val, ite, lor, zb
 from tamodel.model.model import Model
 from tamodel.simulate import Interpreter
 from tamodel.trace import Choice
@@ -70,6 +62,7 @@ class Unrolling:
         self.model = model
         self.props = list(properties)
         self.sn = SymbolicNetwork(model)
+        self.alg = self.sn.alg
         self.sn.cut_every_firing = True
         self.cn = self.sn.cn
         self.cap = clock_cap(model)
@@ -93,8 +86,8 @@ class Unrolling:
         for k, per_loc in enumerate(sn.bounds):
             for j, bounds in enumerate(per_loc):
                 for ck, bound in bounds:
-                    inv = lor(compare("!=", loc[k], j),
-                              compare("<=", c[ck], sn.eval(bound, s, {})))
+                    inv = lor(self.alg.compare("!=", loc[k], j),
+                              self.alg.compare("<=", c[ck], sn.eval(bound, s, {})))
                     sn.constraints.append(zb(inv))
         return s
 
@@ -105,7 +98,7 @@ class Unrolling:
         return z3.And(*eqs)
 
     def capped(self, after: SymState) -> SymState:
-        c = [0 if j == self.now else ite(compare(">", x, self.cap), self.cap, x)
+        c = [0 if j == self.now else ite(self.alg.compare(">", x, self.cap), self.cap, x)
              for j, x in enumerate(after.c)]
         return SymState(list(after.v), c, list(after.loc), 0)
 
@@ -135,7 +128,7 @@ class Unrolling:
 
     def distinct(self, i: int, j: int) -> z3.BoolRef:
         a, b = self.frames[i].start, self.frames[j].start
-        return z3.Or(*[zb(compare("!=", x, y)) for x, y in
+        return z3.Or(*[zb(self.alg.compare("!=", x, y)) for x, y in
                        zip(self.flat(a), self.flat(b), strict=True)
                        if not (isinstance(x, int) and isinstance(y, int))])
 

@@ -36,7 +36,8 @@ import z3
 from tamodel.engines.explicit import Explorer
 from tamodel.engines.induction import PROVABLE, Frame, FreshQueries, Unrolling
 from tamodel.engines.results import BmcResult, OutOfTime, PropertyVerdict
-from tamodel.engines.symbolic import SymState, Val, as_bool, settle, zb
+from tamodel.engines.symbolic import SymState
+from tamodel.engines.values import Val, as_bool, settle, zb
 from tamodel.model.model import Model
 
 StateKey = tuple[int, ...]

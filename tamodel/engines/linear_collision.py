@@ -30,16 +30,9 @@ from itertools import product
 from math import isqrt
 
 from tamodel.collision_windows import crossing_deltas, still_collides, still_window
-from tamodel.engines.symbolic import (
-    SymbolicNetwork,
-    SymState,
-    Val,
-    arith,
-    compare,
-    land,
-    lnot,
-    lor,
-)
+from tamodel.engines.exact_collision import apart
+from tamodel.engines.symbolic import SymbolicNetwork, SymState
+from tamodel.engines.values import Val, land, lnot, lor
 from tamodel.model.model import Model, MoveRange, NoCollision
 
 Cell = tuple[int, int]
@@ -66,6 +59,7 @@ class LinearCollision:
 
     def __init__(self, model: Model, sn: SymbolicNetwork) -> None:
         self.sn = sn
+        self.alg = sn.alg
         collisions = model.prop("no_collision")
         assert isinstance(collisions, NoCollision)
         self.bodies = collisions.bodies
@@ -87,18 +81,18 @@ class LinearCollision:
         return self.sn.eval(self.bodies[k].crossing, s, {})
 
     def _at(self, s: SymState, k: int, cell: Cell) -> Val:
-        return land(compare("==", self._var(s, "fx", k), cell[0]),
-                    lambda: compare("==", self._var(s, "fy", k), cell[1]))
+        return land(self.alg.compare("==", self._var(s, "fx", k), cell[0]),
+                    lambda: self.alg.compare("==", self._var(s, "fy", k), cell[1]))
 
     def _doing(self, s: SymState, k: int, m: Move) -> Val:
         return _all(self._at(s, k, m.start),
-                    *(partial(compare, "==", self._var(s, name, k), value)
+                    *(partial(self.alg.compare, "==", self._var(s, name, k), value)
                       for name, value in (("tx", m.end[0]), ("ty", m.end[1]), ("tcross", m.ms))))
 
     def _may(self, s: SymState, k: int, names: tuple[str, ...], values: tuple[int, ...]) -> bool:
         """Robot k's variables `names` may have `values` in s."""
         for nm, value in zip(names, values, strict=True):
-            possible = self.sn.values(self._var(s, nm, k))
+            possible = self.sn.sets.values(self._var(s, nm, k))
             if possible is not None and value not in possible:
                 return False
         return True
@@ -138,7 +132,7 @@ class LinearCollision:
         A quiescent delay (INF) leaves no crossing robot, so INF never opens a window.
         """
         d2 = self.distance2[a][b]
-        if self.sn.apart(s, a, b, d2):
+        if apart(self.sn, s, a, b):
             return 0
         self.sn.check_deadline()  # the candidate products below can be large
         reach = isqrt(int(d2)) + 1  # cells apart per axis beyond which nothing touches
@@ -156,11 +150,12 @@ class LinearCollision:
                         continue
                     out = lor(out, _all(cr_m, partial(self._doing, s, mover, m), lnot(cr_s),
                                         partial(self._at, s, still, cell),
-                                        partial(compare, "<=", mc, w[1]),
-                                        partial(compare, ">=", arith("+", mc, delay), w[0])))
+                                        partial(self.alg.compare, "<=", mc, w[1]),
+                                        partial(self.alg.compare, ">=",
+                                                self.alg.arith("+", mc, delay), w[0])))
         if not (isinstance(cross_a, int) and not cross_a) and \
                 not (isinstance(cross_b, int) and not cross_b):
-            diff = arith("-", self.sn.eval(self.bodies[a].clock, s, {}),
+            diff = self.alg.arith("-", self.sn.eval(self.bodies[a].clock, s, {}),
                          self.sn.eval(self.bodies[b].clock, s, {}))
             moves_b = self.candidate_moves(s, b)
             for ma in self.candidate_moves(s, a):
@@ -172,8 +167,8 @@ class LinearCollision:
                     spans = crossing_deltas(_step(ma), ma.ms, _step(mb), mb.ms, e, d2)
                     inside: Val = 0
                     for lo, hi in spans:
-                        inside = lor(inside, land(compare(">=", diff, lo),
-                                                  compare("<=", diff, hi)))
+                        inside = lor(inside, land(self.alg.compare(">=", diff, lo),
+                                                  self.alg.compare("<=", diff, hi)))
                     out = lor(out, _all(cross_a, cross_b, partial(self._doing, s, a, ma),
                                         partial(self._doing, s, b, mb), inside))
         here = self._cell(s, a)

@@ -21,17 +21,27 @@ mention the variables of step k-1.
 
 from __future__ import annotations
 
-import operator
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from fractions import Fraction
 from functools import partial
-from typing import Any, TypeAlias
 
 import z3
 
-from tamodel.model.compiled import ModelError, c_div, c_mod, clock_bounds
+from tamodel.engines.value_sets import ValueSets, lookup_cases
+from tamodel.engines.values import (
+    INF,
+    MAX_LEAVES,
+    Algebra,
+    Val,
+    as_bool,
+    ite,
+    land,
+    lnot,
+    lor,
+    settle,
+    zb,
+)
+from tamodel.model.compiled import ModelError, clock_bounds
 from tamodel.model.expr import (
     ARITH,
     COMPARE,
@@ -47,224 +57,13 @@ from tamodel.model.expr import (
     Table,
     Var,
     Walker,
-    children,
     substitute,
     substitute_target,
 )
 from tamodel.model.model import BadState, Deadline, Model, NoCollision, NoCycle
 from tamodel.model.network import Edge
 
-Val: TypeAlias = Any  # an int, or a z3.ExprRef (z3 ships no type stubs)
-INF = 10**9
 DEFAULT_ROUNDS = 8
-
-
-def is_int(x: Val) -> bool:
-    return isinstance(x, int)
-
-
-def as_bool(x: Val) -> Val:
-    """A value as a truth value: Python int 0/1, or a Z3 Bool."""
-    if isinstance(x, int):
-        return 1 if x else 0
-    if z3.is_bool(x):
-        return x
-    return x != 0
-
-
-def as_int(x: Val) -> Val:
-    if isinstance(x, int):
-        return x
-    if z3.is_bool(x):
-        return z3.If(x, z3.IntVal(1), z3.IntVal(0))
-    return x
-
-
-def z(x: Val) -> z3.ExprRef:
-    """A Z3 term for any value (ints become Int constants)."""
-    return z3.IntVal(x) if isinstance(x, int) else x
-
-
-def zb(x: Val) -> z3.BoolRef:
-    b = as_bool(x)
-    return z3.BoolVal(bool(b)) if isinstance(b, int) else b
-
-
-def settle(x: Val) -> Val:
-    """Simplify a term; a term that simplifies to a value becomes a Python int."""
-    if isinstance(x, int):
-        return x
-    y = z3.simplify(x)
-    if z3.is_int_value(y):
-        return int(y.as_long())
-    if z3.is_true(y):
-        return 1
-    if z3.is_false(y):
-        return 0
-    return y
-
-
-def ite(c: Val, a: Val, b: Val) -> Val:  # noqa: D103
-    cb = as_bool(c)
-    if isinstance(cb, int):
-        return a if cb else b
-    if isinstance(a, int) and isinstance(b, int) and a == b:
-        return a
-    if not isinstance(a, int) and not isinstance(b, int) and a.eq(b):
-        return a
-    return z3.If(cb, z(as_int(a)), z(as_int(b)))
-
-
-def _force(b: Val | Callable[[], Val]) -> Val:
-    return b() if callable(b) else b
-
-
-def land(a: Val, b: Val | Callable[[], Val]) -> Val:
-    """Short-circuit conjunction (a callable b is only evaluated when a may be true)."""
-    x = as_bool(a)
-    if isinstance(x, int):
-        return as_bool(_force(b)) if x else 0
-    y = as_bool(_force(b))
-    if isinstance(y, int):
-        return x if y else 0
-    return z3.And(x, y)
-
-
-def lor(a: Val, b: Val | Callable[[], Val]) -> Val:
-    """Short-circuit disjunction (a callable b is only evaluated when a may be false)."""
-    x = as_bool(a)
-    if isinstance(x, int):
-        return 1 if x else as_bool(_force(b))
-    y = as_bool(_force(b))
-    if isinstance(y, int):
-        return 1 if y else x
-    return z3.Or(x, y)
-
-
-def lnot(a: Val) -> Val:
-    x = as_bool(a)
-    return (0 if x else 1) if isinstance(x, int) else z3.Not(x)
-
-
-MAX_LEAVES = 16
-# a table read at an index with at most this many possible values becomes a case split
-# over them; beyond it, an uninterpreted function with one axiom per entry
-MAX_TABLE_CASES = 512
-
-
-_LEAVES: dict[int, tuple[z3.ExprRef, int]] = {}
-_OPS: dict[tuple[str, str, object, object], tuple[Val, Val, Val]] = {}
-
-
-def reset_caches() -> None:
-    """Forget memoized terms (each SymbolicNetwork starts afresh, so memory stays bounded)."""
-    _LEAVES.clear()
-    _OPS.clear()
-
-
-def _key(x: Val) -> object:
-    return x if isinstance(x, int) else ("t", x.get_id())
-
-
-def _leaves(x: z3.ExprRef, limit: int = MAX_LEAVES) -> int:
-    """Number of constant leaves of an ITE tree of integer constants (0 if it is not one).
-
-    Memoized by term id (the cache holds the term, so the id is not reused): the same
-    case splits are asked about again and again while a step is built.
-    """
-    hit = _LEAVES.get(x.get_id())
-    if hit is not None:
-        return hit[1]
-    n = 0
-    if z3.is_int_value(x):
-        n = 1
-    elif z3.is_app_of(x, z3.Z3_OP_ITE):
-        a = _leaves(x.arg(1), limit)
-        b = _leaves(x.arg(2), limit) if a else 0
-        n = a + b if a and b and a + b <= limit else 0
-    _LEAVES[x.get_id()] = (x, n)
-    return n
-
-
-def _int_of(x: z3.ExprRef) -> Val:
-    return int(x.as_long()) if z3.is_int_value(x) else x
-
-
-def _distribute(fn: Callable[[Val, Val], Val], a: Val, b: Val) -> Val | None:
-    """fn over an ITE tree of constants, branch by branch (a symbolic union of values).
-
-    Keeping values as small case splits over choice conditions, instead of opaque
-    arithmetic terms, lets table lookups and comparisons fold to constants per branch.
-    """
-    for first in (True, False):
-        x = a if first else b
-        if isinstance(x, int) or not _leaves(x):
-            continue
-        if not z3.is_app_of(x, z3.Z3_OP_ITE):
-            continue
-        c, t, e = x.arg(0), _int_of(x.arg(1)), _int_of(x.arg(2))
-        if first:
-            return ite(c, fn(t, b), fn(e, b))
-        return ite(c, fn(a, t), fn(a, e))
-    return None
-
-
-def _case_split(fn: Callable[[Val, Val], Val], a: Val, b: Val) -> Val | None:
-    """fn distributed over small case splits of constants, when a or b is one."""
-    if isinstance(a, int) and isinstance(b, int):
-        return None
-    if (isinstance(a, int) or _leaves(a)) and (isinstance(b, int) or _leaves(b)):
-        return _distribute(fn, a, b)
-    return None
-
-
-def _memo(kind: str, op: str, a: Val, b: Val, fn: Callable[[], Val]) -> Val:
-    """Symbolic results memoized by operand identity (concrete ones are cheap anyway)."""
-    if isinstance(a, int) and isinstance(b, int):
-        return fn()
-    k = (kind, op, _key(a), _key(b))
-    hit = _OPS.get(k)
-    if hit is None:
-        hit = (a, b, fn())
-        _OPS[k] = hit
-    return hit[2]
-
-
-def arith(op: str, a: Val, b: Val) -> Val:
-    return _memo("a", op, a, b, lambda: _arith(op, a, b))
-
-
-def compare(op: str, a: Val, b: Val) -> Val:
-    return _memo("c", op, a, b, lambda: _compare(op, a, b))
-
-
-_RING = {"+": operator.add, "-": operator.sub, "*": operator.mul}
-_ORDER = {"==": operator.eq, "!=": operator.ne, "<": operator.lt, "<=": operator.le,
-          ">": operator.gt, ">=": operator.ge}
-
-
-def _arith(op: str, a: Val, b: Val) -> Val:
-    d = _case_split(lambda x, y: arith(op, x, y), a, b)
-    if d is not None:
-        return d
-    if isinstance(a, int) and isinstance(b, int):
-        if op in _RING:
-            return int(_RING[op](a, b))
-        return c_div(a, b) if op == "/" else c_mod(a, b)
-    x, y = z(as_int(a)), z(as_int(b))
-    if op in _RING:
-        return _RING[op](x, y)
-    # Z3's Int division and modulo floor; every division in the model has operands >= 0
-    return x / y if op == "/" else x % y
-
-
-def _compare(op: str, a: Val, b: Val) -> Val:
-    d = _case_split(lambda x, y: compare(op, x, y), a, b)
-    if d is not None:
-        return d
-    if isinstance(a, int) and isinstance(b, int):
-        return int(_ORDER[op](a, b))
-    return _ORDER[op](z(as_int(a)), z(as_int(b)))
 
 
 @dataclass
@@ -315,7 +114,8 @@ class SymbolicNetwork:
     """Evaluates the network's expressions and edges on SymStates."""
 
     def __init__(self, model: Model, rounds: int = DEFAULT_ROUNDS) -> None:
-        reset_caches()
+        self.alg = Algebra()
+        self.sets = ValueSets()
         self.model = model
         self.n = len(model.robots)
         self.cn = model.compiled
@@ -324,20 +124,13 @@ class SymbolicNetwork:
         self.constraints: list[z3.BoolRef] = []
         self.fresh = 0
         self.table_fns: dict[str, z3.FuncDeclRef] = {}
-        # possible values of solver variables (a declared range, or what a cut names),
-        # by term id, the term kept so the id is not reused: see table()
-        self.var_values: dict[int, tuple[z3.ExprRef, frozenset[int]]] = {}
-        self._values_memo: dict[int, tuple[z3.ExprRef, frozenset[int] | None]] = {}
-        self._truth_memo: dict[int, tuple[z3.ExprRef, bool | None]] = {}
         self.procs = self.net.processes
         self.args = [dict(p.args) for p in self.procs]
         self.edges: list[list[tuple[Edge, Expr, list[tuple[Var | Clock, Expr]]]]] = []
         for k, p in enumerate(self.procs):
             inst = []
             for e in p.template.edges:
-                guard = substitute(e.guard, self.args[k])
-                if _mentions_select(guard):
-                    raise ModelError(f"{p.name}: guards must not read select variables")
+                guard = substitute(e.guard, self.args[k])  # reads no select (model.check)
                 ups = [(substitute_target(a.target, self.args[k]),
                         substitute(a.value, self.args[k])) for a in e.updates]
                 inst.append((e, guard, ups))
@@ -376,8 +169,8 @@ class SymbolicNetwork:
             self.constraints.append(x >= lo)
         if hi is not None:
             self.constraints.append(x <= hi)
-        if lo is not None and hi is not None and hi - lo < MAX_TABLE_CASES:
-            self.var_values[x.get_id()] = (x, frozenset(range(lo, hi + 1)))
+        if lo is not None and hi is not None:
+            self.sets.declare(x, frozenset(range(lo, hi + 1)))
         return x
 
     def choice(self, name: str, lo: int, hi: int) -> Val:
@@ -401,94 +194,18 @@ class SymbolicNetwork:
             if 0 <= index < len(values):
                 return values[index]
             return 0  # only ever read under a false guard (short-circuit in the interpreter)
-        if _leaves(index):
+        if self.alg.leaves(index):
             return self._table_cases(name, index)
         self.check_deadline()
-        possible = self.values(index)
+        possible = self.sets.values(index)
         if possible is not None:
-            return _lookup_cases(values, index, possible)
+            return lookup_cases(values, index, possible)
         fn = self.table_fns.get(name)
         if fn is None:
             fn = z3.Function(f"T_{name}", z3.IntSort(), z3.IntSort())
             self.table_fns[name] = fn
             self.constraints.extend(fn(j) == x for j, x in enumerate(values))
         return fn(index)
-
-    def values(self, x: Val) -> frozenset[int] | None:
-        """A superset of the values x can take (None: unknown or over MAX_TABLE_CASES).
-
-        Measured on thesis-nonworking-noisy: reading route and visibility tables at
-        indices that depend on the scan phases through a full axiomatization (one
-        equation per entry, 290,000 in all) took 80 s before the first solver call;
-        the indices' possible values are few, so a case split over them replaces it.
-        """
-        if isinstance(x, int):
-            return frozenset((x,))
-        hit = self._values_memo.get(x.get_id())
-        if hit is not None:
-            return hit[1]
-        out: frozenset[int] | None = None
-        if z3.is_int_value(x):
-            out = frozenset((int(x.as_long()),))
-        elif z3.is_const(x):
-            known = self.var_values.get(x.get_id())
-            out = known[1] if known else None
-        elif z3.is_app_of(x, z3.Z3_OP_ITE):
-            decided = self.truth(x.arg(0))
-            if decided is not None:
-                out = self.values(x.arg(1) if decided else x.arg(2))
-            else:
-                a, b = self.values(x.arg(1)), self.values(x.arg(2))
-                out = a | b if a is not None and b is not None else None
-        elif z3.is_app(x) and x.decl().kind() in _SET_OPS and x.num_args() >= 1:
-            parts = [self.values(x.arg(j)) for j in range(x.num_args())]
-            if all(p is not None for p in parts):
-                op = _SET_OPS[x.decl().kind()]
-                acc: frozenset[int] | None = parts[0]
-                for p in parts[1:]:
-                    assert acc is not None and p is not None
-                    if len(acc) * len(p) > MAX_TABLE_CASES * 8:
-                        acc = None
-                        break
-                    acc = frozenset(op(u, w) for u in acc for w in p)
-                if acc is not None and x.num_args() == 1:  # unary minus
-                    acc = frozenset(-u for u in acc)
-                out = acc
-        if out is not None and len(out) > MAX_TABLE_CASES:
-            out = None
-        self._values_memo[x.get_id()] = (x, out)
-        return out
-
-    def truth(self, c: z3.ExprRef) -> bool | None:
-        """c's value when the value sets decide it (a comparison that every possible
-        value satisfies, or none does), else None. Sharpens the sets of ITEs."""
-        hit = self._truth_memo.get(c.get_id())
-        if hit is not None:
-            return hit[1]
-        out = self._truth(c)
-        self._truth_memo[c.get_id()] = (c, out)
-        return out
-
-    def _truth(self, c: z3.ExprRef) -> bool | None:
-        if z3.is_true(c) or z3.is_false(c):
-            return bool(z3.is_true(c))
-        if z3.is_not(c):
-            t = self.truth(c.arg(0))
-            return None if t is None else not t
-        if z3.is_and(c) or z3.is_or(c):
-            parts = [self.truth(c.arg(j)) for j in range(c.num_args())]
-            decisive = bool(z3.is_or(c))  # a true disjunct decides an Or, a false conjunct an And
-            if decisive in parts:
-                return decisive
-            return None if None in parts else not decisive
-        op = _COMPARE_OPS.get(c.decl().kind()) if z3.is_app(c) and c.num_args() == 2 else None
-        if op is None or not z3.is_int(c.arg(0)):
-            return None
-        a, b = self.values(c.arg(0)), self.values(c.arg(1))
-        if a is None or b is None or len(a) * len(b) > MAX_TABLE_CASES * 8:
-            return None
-        seen = {op(u, w) for u in a for w in b}
-        return seen.pop() if len(seen) == 1 else None
 
     def _table_cases(self, name: str, index: z3.ExprRef) -> Val:
         if z3.is_int_value(index):
@@ -525,7 +242,7 @@ class SymbolicNetwork:
         options: list[tuple[Val, SymState]] = []
         for e, guard, ups in self.edges[k]:
             src = self.cn.loc_index[k][e.src]
-            at = compare("==", here, src)
+            at = self.alg.compare("==", here, src)
             if isinstance(at, int) and not at:
                 continue
             en = land(at, partial(self.eval, guard, s, {}))
@@ -547,7 +264,7 @@ class SymbolicNetwork:
                 elif isinstance(where, tuple):
                     base, size, idx = where
                     for j in range(size):
-                        t.v[base + j] = ite(compare("==", idx, j), val, t.v[base + j])
+                        t.v[base + j] = ite(self.alg.compare("==", idx, j), val, t.v[base + j])
                 else:
                     t.v[where] = val
             t.loc[k] = self.cn.loc_index[k][e.dst]
@@ -568,7 +285,7 @@ class SymbolicNetwork:
         out: Val = 0
         for k in range(len(self.procs)):
             for e, guard, _ in self.edges[k]:
-                at = compare("==", s.loc[k], self.cn.loc_index[k][e.src])
+                at = self.alg.compare("==", s.loc[k], self.cn.loc_index[k][e.src])
                 out = lor(out, land(at, partial(self.eval, guard, s, {})))
         return out
 
@@ -579,23 +296,23 @@ class SymbolicNetwork:
             for j in range(len(self.bounds[k]) - 1, -1, -1):
                 room: Val = INF
                 for ck, b in self.bounds[k][j]:
-                    r = arith("-", self.eval(b, s, {}), s.c[ck])
-                    room = r if isinstance(room, int) and room == INF else _min(room, r)
-                at = compare("==", s.loc[k], j)
+                    r = self.alg.arith("-", self.eval(b, s, {}), s.c[ck])
+                    room = r if isinstance(room, int) and room == INF else self.alg.minimum(room, r)
+                at = self.alg.compare("==", s.loc[k], j)
                 if isinstance(at, int):
                     if at:
                         bound = room
                         break
                     continue
                 bound = ite(at, room, bound)
-            best = _min(best, bound)
+            best = self.alg.minimum(best, bound)
         return best
 
     def advance(self, s: SymState, d: Val) -> SymState:
-        dd = ite(compare("==", d, INF), 0, d)
+        dd = ite(self.alg.compare("==", d, INF), 0, d)
         t = s.copy()
-        t.c = [arith("+", x, dd) for x in s.c]
-        t.time = arith("+", s.time, dd)
+        t.c = [self.alg.arith("+", x, dd) for x in s.c]
+        t.time = self.alg.arith("+", s.time, dd)
         return t
 
     def check_deadline(self) -> None:
@@ -624,75 +341,6 @@ class SymbolicNetwork:
         return StepResult(s, d, after, records, unstable)
 
     # -- properties -----------------------------------------------------------------------
-    def point(self, s: SymState, k: int) -> tuple[Val, Val, Val]:
-        x, y, d = self.position[k]
-        return self.eval(x, s, {}), self.eval(y, s, {}), self.eval(d, s, {})
-
-    def collision(self, a_state: SymState, b_state: SymState, a: int, b: int) -> Val:
-        """Robots a and b come closer than the collision distance between the two states.
-
-        Positions are X/D with D constant over the delay; with Q = Da*Db the relative
-        positions at the two ends are integer vectors R0, R1 over Q, and the segment
-        R0 -> R1 enters the disc |r| < d iff (cases on where the nearest point lies)
-        m*|R|^2 < n*Q^2 for an end point, or m*(R0 x W)^2 < n*Q^2*|W|^2 inside.
-        """
-        d2 = self.distance2[a][b]
-        if self.apart(a_state, a, b, d2):
-            return 0
-        n, m = d2.numerator, d2.denominator
-        xa0, ya0, da = self.point(a_state, a)
-        xb0, yb0, db = self.point(a_state, b)
-        xa1, ya1, _ = self.point(b_state, a)
-        xb1, yb1, _ = self.point(b_state, b)
-        if all(isinstance(x, int) for x in (xa0, ya0, da, xb0, yb0, db, xa1, ya1, xb1, yb1)):
-            return int(_collides_int(xa0, ya0, xb0, yb0, xa1, ya1, xb1, yb1,
-                                     da, db, n, m))
-        q = arith("*", da, db)
-        r0x = arith("-", arith("*", xa0, db), arith("*", xb0, da))
-        r0y = arith("-", arith("*", ya0, db), arith("*", yb0, da))
-        r1x = arith("-", arith("*", xa1, db), arith("*", xb1, da))
-        r1y = arith("-", arith("*", ya1, db), arith("*", yb1, da))
-        wx, wy = arith("-", r1x, r0x), arith("-", r1y, r0y)
-        lim = arith("*", n, arith("*", q, q))
-
-        def norm2(x: Val, y: Val) -> Val:
-            return arith("+", arith("*", x, x), arith("*", y, y))
-
-        dot0 = arith("+", arith("*", r0x, wx), arith("*", r0y, wy))
-        dot1 = arith("+", arith("*", r1x, wx), arith("*", r1y, wy))
-        cross = arith("-", arith("*", r0x, wy), arith("*", r0y, wx))
-        at0 = compare("<", arith("*", m, norm2(r0x, r0y)), lim)
-        at1 = compare("<", arith("*", m, norm2(r1x, r1y)), lim)
-        inside = compare("<", arith("*", m, arith("*", cross, cross)),
-                         arith("*", lim, norm2(wx, wy)))
-        return ite(compare(">=", dot0, 0), at0, ite(compare("<=", dot1, 0), at1, inside))
-
-    def apart(self, s: SymState, a: int, b: int, d2: Fraction) -> bool:
-        """Robots a and b are too far apart to collide before their next event.
-
-        Over a delay a robot stays in the box of its `from` and `to` cells (it crosses
-        between them, or stands at `from`), and those cells do not change; when the
-        boxes spanned by every possible value are at least the collision distance
-        apart, the exact test (nonlinear once clocks and durations are symbolic) is
-        not needed. Measured on thesis-nonworking-noisy: the first step's collision
-        query, over ten pairs far apart at the start, got no answer from Z3 in 60 s.
-        """
-        boxes = []
-        for k in (a, b):
-            box = []
-            body = self.bodies[k]
-            for ends in zip(body.source, body.target, strict=True):
-                vals: set[int] = set()
-                for var in ends:
-                    got = self.values(self.eval(var, s, {}))
-                    if got is None:
-                        return False
-                    vals |= got
-                box.append((min(vals), max(vals)))
-            boxes.append(box)
-        gaps = [max(0, lb - ha, la - hb) for (la, ha), (lb, hb) in zip(*boxes, strict=True)]
-        return bool(sum(g * g for g in gaps) >= d2)
-
     def done(self, s: SymState, k: int) -> Val:
         """Robot k is at its goal (all_reach's goal, no_livelock's progress)."""
         return self.eval(self.goal[k], s, {})
@@ -726,43 +374,14 @@ class SymbolicNetwork:
             return x
         if z3.is_bool(x):
             x = z3.If(x, z3.IntVal(1), z3.IntVal(0))
-        if _leaves(x):
+        if self.alg.leaves(x):
             return x
         fresh = self.new_var(name)
         self.constraints.append(fresh == x)
-        possible = self.values(x)
+        possible = self.sets.values(x)
         if possible is not None:
-            self.var_values[fresh.get_id()] = (fresh, possible)
+            self.sets.declare(fresh, possible)
         return fresh
-
-
-_COMPARE_OPS: dict[int, Callable[[int, int], bool]] = {
-    z3.Z3_OP_EQ: operator.eq, z3.Z3_OP_LE: operator.le, z3.Z3_OP_LT: operator.lt,
-    z3.Z3_OP_GE: operator.ge, z3.Z3_OP_GT: operator.gt,
-}
-_SET_OPS: dict[int, Callable[[int, int], int]] = {
-    z3.Z3_OP_ADD: operator.add, z3.Z3_OP_SUB: operator.sub, z3.Z3_OP_MUL: operator.mul,
-    z3.Z3_OP_UMINUS: operator.add,  # one argument: negated after the fold
-}
-
-
-def _lookup_cases(values: list[int] | tuple[int, ...], index: z3.ExprRef,
-                  possible: frozenset[int]) -> Val:
-    """values[index] as a case split over the possible indices, grouped by result.
-
-    An index outside the table reads 0, as the interpreter's short-circuit guarantees
-    it is only read under a false guard.
-    """
-    groups: dict[int, list[int]] = {}
-    for j in sorted(possible):
-        groups.setdefault(values[j] if 0 <= j < len(values) else 0, []).append(j)
-    if len(groups) == 1:
-        return next(iter(groups))
-    ordered = sorted(groups.items(), key=lambda kv: len(kv[1]))
-    out: Val = ordered[-1][0]  # the most common result is the default
-    for result, where in ordered[:-1]:
-        out = ite(z3.Or(*[index == j for j in where]), result, out)
-    return out
 
 
 def merge(c: Val, a: SymState, b: SymState) -> SymState:
@@ -776,32 +395,6 @@ def merge(c: Val, a: SymState, b: SymState) -> SymState:
 
 def _same(a: SymState, b: SymState) -> bool:
     return a.v == b.v and a.c == b.c and a.loc == b.loc and a.time == b.time
-
-
-def _min(a: Val, b: Val) -> Val:
-    if isinstance(a, int) and isinstance(b, int):
-        return min(a, b)
-    return ite(compare("<=", a, b), a, b)
-
-
-def _mentions_select(e: Expr) -> bool:
-    return isinstance(e, Sel) or any(_mentions_select(x) for x in children(e))
-
-
-def _collides_int(xa0: int, ya0: int, xb0: int, yb0: int, xa1: int, ya1: int, xb1: int,
-                  yb1: int, da: int, db: int, n: int, m: int) -> bool:
-    """Exact integer version of SymbolicNetwork.collision for concrete positions."""
-    q = da * db
-    r0x, r0y = xa0 * db - xb0 * da, ya0 * db - yb0 * da
-    r1x, r1y = xa1 * db - xb1 * da, ya1 * db - yb1 * da
-    wx, wy = r1x - r0x, r1y - r0y
-    lim = n * q * q
-    if r0x * wx + r0y * wy >= 0:
-        return m * (r0x * r0x + r0y * r0y) < lim
-    if r1x * wx + r1y * wy <= 0:
-        return m * (r1x * r1x + r1y * r1y) < lim
-    cross = r0x * wy - r0y * wx
-    return m * cross * cross < lim * (wx * wx + wy * wy)
 
 
 class _SymEval(Walker[Val]):
@@ -824,13 +417,13 @@ class _SymEval(Walker[Val]):
         if not isinstance(where, tuple):
             return s.v[where]
         base, size, idx = where
-        possible = self.sn.values(idx) if not _leaves(idx) else None
+        possible = self.sn.sets.values(idx) if not self.sn.alg.leaves(idx) else None
         slots = sorted(j for j in possible if 0 <= j < size) if possible else []
         if not slots:
             slots = list(range(size))
         out: Val = s.v[base + slots[-1]]
         for j in reversed(slots[:-1]):
-            out = ite(compare("==", idx, j), s.v[base + j], out)
+            out = ite(self.sn.alg.compare("==", idx, j), s.v[base + j], out)
         return out
 
     def clock(self, e: Clock) -> Val:
@@ -845,7 +438,7 @@ class _SymEval(Walker[Val]):
     def inloc(self, e: InLoc) -> Val:
         cn = self.sn.cn
         k = cn.proc_index[e.process]
-        return compare("==", self.s.loc[k], cn.loc_index[k][e.location])
+        return self.sn.alg.compare("==", self.s.loc[k], cn.loc_index[k][e.location])
 
     def not_(self, e: Not) -> Val:
         return lnot(self.walk(e.a))
@@ -863,9 +456,9 @@ class _SymEval(Walker[Val]):
             return lor(self.walk(e.a), lambda: self.walk(e.b))
         a, b = self.walk(e.a), self.walk(e.b)
         if e.op in COMPARE:
-            return compare(e.op, a, b)
+            return self.sn.alg.compare(e.op, a, b)
         if e.op in ARITH:
-            return arith(e.op, a, b)
+            return self.sn.alg.arith(e.op, a, b)
         raise ModelError(f"cannot evaluate {e!r}")
 
     def param(self, e: Param) -> Val:
