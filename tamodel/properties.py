@@ -14,9 +14,7 @@ import math
 from collections.abc import Collection
 from dataclasses import dataclass
 from fractions import Fraction
-from math import isqrt
 
-from tamodel.collision_windows import crossing_deltas, still_collides, still_window
 from tamodel.model.compiled import CompiledNetwork, State
 from tamodel.model.expr import And, Const, Var
 from tamodel.model.model import BadState, Deadline, Model, NoCollision
@@ -80,12 +78,13 @@ def first_entry(r0: Point, r1: Point, d2: Fraction) -> float:
 class PropertyChecker:
     """A model's properties compiled for concrete states (the interpreter and explicit engine).
 
-    Collisions are decided in two stages. The integer windows of DESIGN §7
-    (`tamodel.collision_windows`, memoized per geometry) say for a pair whether its
-    two current motions can bring it within the collision distance at all: robots
-    many cells apart, or standing, or passing outside the window, are answered by
-    integer comparisons. Only a pair that a window flags gets the exact rational
-    segment test, which also gives the contact time, distance and kind for the report.
+    Collisions are decided in two stages. The model's no_collision predicate (DESIGN
+    §7's windows as tables, tamodel.model.collision_tables) says for each pair, in
+    integer comparisons, whether its two current motions bring it within the collision
+    distance in the delay: exactly, for a standing pair and a robot passing a standing
+    one; for two crossing robots, over their whole overlap. Only a flagged pair gets
+    the exact rational segment test of this delay, which also gives the contact time,
+    distance and kind for the report.
     """
 
     def __init__(self, model: Model, cn: CompiledNetwork) -> None:
@@ -102,15 +101,11 @@ class PropertyChecker:
         self.collisions = next(p for p in model.properties if isinstance(p, NoCollision))
         bodies = self.collisions.bodies
         self.pos = [tuple(cn.function(e) for e in b.position()) for b in bodies]
-        self.crossing = [cn.function(b.crossing) for b in bodies]
+        self.pairs = [(p.a, p.b, cn.function(p.bad, delay=True)) for p in self.collisions.pairs]
         # per robot: the state slots of its source x, y, target x, y and crossing time
         self.slots = [tuple(cn.var_slot[v.name][0] + _const_index(v)
                             for v in (*b.source, *b.target, b.duration)) for b in bodies]
-        self.clock = [cn.clock_index(b.clock) for b in bodies]
         self.d2 = self.collisions.distance2
-        # beyond this many cells apart along an axis (plus one for two crossings) no
-        # pair can touch: the windows' own reach
-        self.reach = [[isqrt(int(d)) + 1 for d in row] for row in self.d2]
         self.res = self.collisions.resolution
 
     def position(self, s: State, k: int) -> Point:
@@ -134,46 +129,22 @@ class PropertyChecker:
     def _cell(self, s: State, k: int) -> tuple[int, int]:
         return (s.v[self.slots[k][0]], s.v[self.slots[k][1]])
 
-    def may_collide(self, s: State, delay: int, a: int, b: int) -> bool:
-        """The windows' answer: can a and b come too close in the delay after s?
-
-        Exact for a standing pair and for a robot crossing past a standing one; for two
-        crossing robots it answers for their whole overlap (the exact test then decides
-        this delay), so it never misses a collision.
-        """
-        v = s.v
-        sa, sb = self.slots[a], self.slots[b]
-        e = (v[sb[0]] - v[sa[0]], v[sb[1]] - v[sa[1]])
-        reach = self.reach[a][b]
-        if abs(e[0]) > reach + 1 or abs(e[1]) > reach + 1:
-            return False
-        d2 = self.d2[a][b]
-        cross_a = self.crossing[a](s.v, s.c, s.loc)
-        cross_b = self.crossing[b](s.v, s.c, s.loc)
-        if not cross_a and not cross_b:
-            return still_collides(e, d2)
-        if cross_a and cross_b:
-            ua = (v[sa[2]] - v[sa[0]], v[sa[3]] - v[sa[1]])
-            ub = (v[sb[2]] - v[sb[0]], v[sb[3]] - v[sb[1]])
-            diff = s.c[self.clock[a]] - s.c[self.clock[b]]
-            spans = crossing_deltas(ua, v[sa[4]], ub, v[sb[4]], e, d2)
-            return any(lo <= diff <= hi for lo, hi in spans)
-        mover, sm, offset = (a, sa, e) if cross_a else (b, sb, (-e[0], -e[1]))
-        u = (v[sm[2]] - v[sm[0]], v[sm[3]] - v[sm[1]])
-        w = still_window(u, v[sm[4]], offset, d2)
-        c = s.c[self.clock[mover]]
-        return w is not None and c <= w[1] and c + delay >= w[0]
-
     def collision(self, s: State, delay: int) -> Violation | None:
         """The first pair whose centres come closer than the collision distance in [t, t+delay]."""
+        v, c, loc = s.v, s.c, s.loc
+        flagged = [(a, b) for a, b, bad in self.pairs if bad(v, c, loc, delay)]
+        return self.exact_collision(s, delay, flagged) if flagged else None
+
+    def exact_collision(self, s: State, delay: int,
+                        pairs: list[tuple[int, int]] | None = None) -> Violation | None:
+        """The exact rational segment test over the delay, for `pairs` (default: all):
+        the oracle of the window tables, and where a report's contact comes from."""
         n = len(self.ids)
-        flagged = [(a, b) for a in range(n) for b in range(a + 1, n)
-                   if self.may_collide(s, delay, a, b)]
-        if not flagged:
-            return None
+        if pairs is None:
+            pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
         end = self.cn.delay(s, delay)
         found: tuple[float, int, int, Fraction] | None = None
-        for a, b in flagged:
+        for a, b in pairs:
             d2 = self.d2[a][b]
             pa0, pb0 = self.position(s, a), self.position(s, b)
             pa1, pb1 = self.position(end, a), self.position(end, b)

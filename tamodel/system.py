@@ -24,6 +24,7 @@ from fractions import Fraction
 from tamodel import discretization as disc
 from tamodel.errors import InputError
 from tamodel.gridmap import Cell, planning_blocked
+from tamodel.model.collision_tables import collision_tables
 from tamodel.model.expr import (
     TRUE,
     And,
@@ -51,6 +52,7 @@ from tamodel.model.model import (
     NoCollision,
     NoCycle,
     Observable,
+    PairBad,
     Property,
     RobotView,
 )
@@ -355,17 +357,18 @@ def build_system(sc: Scenario) -> RobotSystem:
         for k, r in enumerate(robots)
     )
     horizon = sc.check.horizon or 3 * max(undisturbed)
+    bodies = tuple(_body(k, r.id, trees[r.id], cross, jitter) for k, r in enumerate(robots))
+    windows = collision_tables(bodies, _distance2(sc))
     net = Network(
         name=sc.name,
         variables=variables,
         clocks=clocks,
-        tables=tables,
+        tables=tables + windows.tables,
         templates=templates,
         processes=processes,
         meta={"robots": [r.id for r in robots], "map_width": width},
     )
-    bodies = tuple(_body(k, r.id, trees[r.id], cross, jitter) for k, r in enumerate(robots))
-    model = Model(net, _properties(sc, bodies, horizon),
+    model = Model(net, _properties(sc, bodies, windows.pairs, horizon),
                   tuple(_view(k, n, route_base[k], bodies[k]) for k in range(n)),
                   horizon, str(sc.path), sc.digest, _choice_size(sc))
     return RobotSystem(sc, model, trees, tuple(route_base), undisturbed)
@@ -382,24 +385,30 @@ def _choice_size(sc: Scenario) -> float:
     return size
 
 
-def _properties(sc: Scenario, bodies: tuple[Body, ...], horizon: int) -> tuple[Property, ...]:
+def _distance2(sc: Scenario) -> tuple[tuple[Fraction, ...], ...]:
+    """Squared collision distance of every pair, in cells² (exact: from the decimal text)."""
+    res = sc.map.resolution
+    return tuple(
+        tuple(
+            (Fraction(repr(disc.collision_distance(a.width, a.collision_margin, b.width,
+                                                   b.collision_margin))) / Fraction(repr(res))) ** 2
+            for b in sc.robots
+        )
+        for a in sc.robots
+    )
+
+
+def _properties(sc: Scenario, bodies: tuple[Body, ...], pairs: tuple[PairBad, ...],
+                horizon: int) -> tuple[Property, ...]:
     """DESIGN §7's properties, each written once, as model data (tamodel.model.model)."""
     robots = sc.robots
     width = sc.map.width
     ids = tuple(r.id for r in robots)
     cells = [(Var("fx", Const(k)), Var("fy", Const(k))) for k in range(len(robots))]
     done = tuple(controller_in(rid, "Done") for rid in ids)
-    res = sc.map.resolution
-    dist2 = tuple(
-        tuple(
-            (Fraction(repr(disc.collision_distance(a.width, a.collision_margin, b.width,
-                                                   b.collision_margin))) / Fraction(repr(res))) ** 2
-            for b in robots
-        )
-        for a in robots
-    )
     found: dict[str, Property] = {
-        "no_collision": NoCollision("no_collision", bodies, dist2, res),
+        "no_collision": NoCollision("no_collision", bodies, _distance2(sc), sc.map.resolution,
+                                    pairs),
         "in_free_space": BadState("in_free_space", tuple(
             BadCase(rid, neg(_in_free_space(k, width)), f"{rid} occupies a non-free map cell",
                     cells[k]) for k, rid in enumerate(ids))),

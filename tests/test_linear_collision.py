@@ -59,7 +59,7 @@ def first_flags(sys_: RobotSystem, seed: int, horizon: int) -> tuple[int | None,
         assert isinstance(term, int), "a concrete state must give a concrete verdict"
         if term and flagged is None:
             flagged = s.time
-        hit = exact.collision(s, d or 0)
+        hit = exact.exact_collision(s, d or 0)  # the oracle: every pair, no filter
         if hit is not None:
             return flagged, hit.exact_time_ms and int(hit.exact_time_ms)
         if d is None:

@@ -9,7 +9,7 @@ value outside them); None means unknown or more than MAX_TABLE_CASES values.
 from __future__ import annotations
 
 import operator
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import z3
 
@@ -121,7 +121,7 @@ _SET_OPS: dict[int, Callable[[int, int], int]] = {
 }
 
 
-def lookup_cases(values: list[int] | tuple[int, ...], index: z3.ExprRef,
+def lookup_cases(values: Sequence[int], index: z3.ExprRef,
                   possible: frozenset[int]) -> Val:
     """values[index] as a case split over the possible indices, grouped by result.
 

@@ -41,6 +41,7 @@ from tamodel.model.expr import (
     Table,
     Var,
     Walker,
+    Window,
     children,
     substitute,
 )
@@ -70,7 +71,7 @@ class _Bounds(Walker[Interval | None]):
 
     def __init__(self, net: Network, params: dict[str, int]) -> None:
         self.vars = {v.name: Interval(v.lo, v.hi) for v in net.variables}
-        self.tables = {t.name: t.values for t in net.tables}
+        self.tables = {t.name: t for t in net.tables}
         self.params = params
 
     def const(self, e: Const) -> Interval | None:
@@ -83,13 +84,14 @@ class _Bounds(Walker[Interval | None]):
         return None
 
     def table(self, e: Table) -> Interval | None:
-        values = self.tables.get(e.name)
-        if not values:
+        table = self.tables.get(e.name)
+        if table is None or not table.values:
             return None
         index = self.walk(e.index)
-        if index is not None and index.lo == index.hi and 0 <= index.lo < len(values):
-            return Interval(values[index.lo], values[index.lo])
-        return Interval(min(values), max(values))
+        if index is not None and index.lo == index.hi and 0 <= index.lo < len(table.values):
+            value = table.values[index.lo]
+            return Interval(value, value)
+        return Interval(*table.value_range())
 
     def param(self, e: Param) -> Interval | None:
         value = self.params.get(e.name)
@@ -102,6 +104,9 @@ class _Bounds(Walker[Interval | None]):
         return Interval(0, 1)
 
     def not_(self, e: Not) -> Interval | None:
+        return Interval(0, 1)
+
+    def window(self, e: Window) -> Interval | None:
         return Interval(0, 1)
 
     def ite(self, e: Ite) -> Interval | None:

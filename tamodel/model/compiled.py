@@ -27,6 +27,7 @@ from tamodel.model.expr import (
     Table,
     Var,
     Walker,
+    Window,
     children,
     substitute,
     substitute_target,
@@ -180,9 +181,15 @@ class CompiledNetwork:
         """Python source for an expression over `v` (variables), `c` (clocks), `L` (locations)."""
         return _PythonSource(self).walk(e)
 
-    def function(self, e: Expr, sels: Sequence[str] = ()) -> Callable[..., int]:
-        args = ", ".join(["v", "c", "L"] + ["s_" + s for s in sels])
-        fn: Callable[..., int] = eval(f"lambda {args}: {self.source(e)}", self.env)
+    def function(self, e: Expr, sels: Sequence[str] = (),
+                 delay: bool = False) -> Callable[..., int]:
+        """e as a function of (v, c, L, *selects), and of the delay `d` that follows when
+        `delay` (a Window atom reads it; without it a window is read in the state alone)."""
+        args = ", ".join(["v", "c", "L"] + ["s_" + s for s in sels] + (["d"] if delay else []))
+        body = self.source(e)
+        if not delay and _has_window(e):
+            body = f"(lambda d: {body})(0)"
+        fn: Callable[..., int] = eval(f"lambda {args}: {body}", self.env)
         return fn
 
     def evaluate(self, e: Expr, s: State) -> int:
@@ -365,6 +372,10 @@ def clock_bounds(inv: Expr) -> list[tuple[Clock, Expr]]:
     raise ModelError(f"invariant must be a conjunction of clock <= expr, got {inv!r}")
 
 
+def _has_window(e: Expr) -> bool:
+    return isinstance(e, Window) or any(_has_window(x) for x in children(e))
+
+
 def reads_clock(e: Expr) -> bool:
     if isinstance(e, Clock):
         return True
@@ -416,6 +427,10 @@ class _PythonSource(Walker[str]):
 
     def ite(self, e: Ite) -> str:
         return f"({self.walk(e.then)} if {self.walk(e.cond)} else {self.walk(e.other)})"
+
+    def window(self, e: Window) -> str:
+        x = self.walk(e.clock)
+        return f"(1 if {x} <= {self.walk(e.hi)} and {x} + d >= {self.walk(e.lo)} else 0)"
 
     def binop(self, e: BinOp) -> str:
         a, b = self.walk(e.a), self.walk(e.b)

@@ -154,6 +154,23 @@ class InLoc(Expr):
     location: str
 
 
+@dataclass(frozen=True, slots=True)
+class Window(Expr):
+    """The clock `clock` passes through [lo, hi] in the delay that follows (DESIGN §7).
+
+    The one clock atom whose truth depends on time passing: a backend that steps
+    through delays (the interpreter, BMC) reads it as `clock <= hi && clock + delay >=
+    lo` at the delay's start; a dense-time checker (UPPAAL) as the state predicate
+    `lo - 1 < clock < hi + 1`. Both are exact because every event, and so every clock
+    reset, is at an integer ms and lo, hi are integers (tamodel.collision_windows).
+    In a state on its own (no delay) it is `lo <= clock <= hi`.
+    """
+
+    clock: Clock
+    lo: Expr
+    hi: Expr
+
+
 TRUE = Const(1)
 FALSE = Const(0)
 
@@ -252,11 +269,14 @@ class Walker(Generic[T]):
     def inloc(self, e: InLoc) -> T:
         raise NotImplementedError(type(self).__name__ + ".inloc")
 
+    def window(self, e: Window) -> T:
+        raise NotImplementedError(type(self).__name__ + ".window")
+
 
 # the Walker method for each node class (looked up on the subclass, so overrides apply)
 _METHOD: dict[type, str] = {
     Const: "const", Var: "var", Clock: "clock", Table: "table", Param: "param", Sel: "sel",
-    BinOp: "binop", Not: "not_", Ite: "ite", InLoc: "inloc",
+    BinOp: "binop", Not: "not_", Ite: "ite", InLoc: "inloc", Window: "window",
 }
 
 
@@ -293,6 +313,11 @@ class Rebuild(Walker[Expr]):
     def inloc(self, e: InLoc) -> Expr:
         return e
 
+    def window(self, e: Window) -> Expr:
+        clock = self.walk(e.clock)
+        assert isinstance(clock, Clock)
+        return Window(clock, self.walk(e.lo), self.walk(e.hi))
+
 
 class _Substitute(Rebuild):
     def __init__(self, params: dict[str, int]) -> None:
@@ -314,6 +339,8 @@ def children(e: Expr) -> tuple[Expr, ...]:
         return (e.index,) if e.index is not None else ()
     if isinstance(e, Table):
         return (e.index,)
+    if isinstance(e, Window):
+        return (e.clock, e.lo, e.hi)
     return ()
 
 

@@ -97,11 +97,28 @@ class Body:
 
 
 @dataclass(frozen=True)
+class PairBad:
+    """no_collision's bad states for robots a and b (indices into the bodies): a
+    predicate over cells, crossing states and clocks that reads the window tables
+    (tamodel.model.collision_tables) and holds iff the two come too close in the delay
+    that follows."""
+
+    a: int
+    b: int
+    bad: Expr
+
+
+@dataclass(frozen=True)
 class NoCollision:
     name: str
     bodies: tuple[Body, ...]
     distance2: tuple[tuple[Fraction, ...], ...]  # squared collision distance, cells^2
     resolution: float  # metres per cell, for reports
+    pairs: tuple[PairBad, ...]
+
+    def predicate(self) -> Expr:
+        """The property's bad states as one expression (what an exporter prints)."""
+        return Or(*(p.bad for p in self.pairs))
 
 
 @dataclass(frozen=True)

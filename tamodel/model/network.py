@@ -20,7 +20,9 @@ Semantics (DESIGN §6, recorded in DESIGN-NOTES.md):
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import overload
 
 from tamodel.model.expr import TRUE, Clock, Expr, Var, children
 
@@ -51,9 +53,53 @@ class ClockDecl:
 
 @dataclass(frozen=True)
 class ConstTable:
+    """A constant integer table; `lo`/`hi` declare its value range (UPPAAL's
+    `const int[lo,hi]`), computed from the values when not given.
+
+    `values` may be a `LazyValues`: entries computed when first read, for tables too
+    large to build in full that a run only ever reads a little of (the collision
+    windows of a scenario with timing jitter); a printer that needs every entry
+    materializes it and says how large it is.
+    """
+
     name: str
-    values: tuple[int, ...]
+    values: Sequence[int]
     comment: str = ""
+    lo: int | None = None
+    hi: int | None = None
+
+    def value_range(self) -> tuple[int, int]:
+        if self.lo is not None and self.hi is not None:
+            return self.lo, self.hi
+        return min(self.values), max(self.values)
+
+
+class LazyValues(Sequence[int]):
+    """A table's entries as a function of the index, each computed once, on first read."""
+
+    def __init__(self, size: int, entry: Callable[[int], int]) -> None:
+        self.size = size
+        self.entry = entry
+        self.known: dict[int, int] = {}
+
+    def __len__(self) -> int:
+        return self.size
+
+    @overload
+    def __getitem__(self, j: int) -> int: ...
+
+    @overload
+    def __getitem__(self, j: slice) -> Sequence[int]: ...
+
+    def __getitem__(self, j: int | slice) -> int | Sequence[int]:
+        if isinstance(j, slice):
+            return [self[k] for k in range(*j.indices(self.size))]
+        if not 0 <= j < self.size:
+            raise IndexError(j)
+        hit = self.known.get(j)
+        if hit is None:
+            hit = self.known[j] = self.entry(j)
+        return hit
 
 
 @dataclass(frozen=True)
