@@ -1,4 +1,9 @@
-"""Printing a run (text and --json) — one place for how runs are reported."""
+"""Printing a run (text and --json) — one place for how runs are reported.
+
+What a report says about a trace's outcome it reads from the typed trace view
+(tamodel.trace_view), the same object the pictures draw from, so the words under a
+picture and in the terminal are one text.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +13,38 @@ from typing import Any
 from tamodel.simulate import Run
 from tamodel.system import RobotSystem
 from tamodel.trace import Trace
+from tamodel.trace_view import TraceView, TraceViolation
+
+
+def fmt_ms(t: float) -> str:
+    """A model time for people: whole ms as an integer, else one decimal (3175.7)."""
+    return f"{t:.0f}" if abs(t - round(t)) < 0.05 else f"{t:.1f}"
+
+
+def violation_text(v: TraceViolation) -> str:
+    """"no_collision violated at 3175.7 ms: r3 & r4 crossing/merge (0.198 m apart)"."""
+    at = fmt_ms(v.time_ms) if v.time_ms is not None else "?"
+    text = f"{v.property} violated at {at} ms"
+    if v.robots:
+        text += ": " + " & ".join(v.robots)
+    if v.kind:
+        text += f" {v.kind}"
+    if v.distance_m is not None:
+        text += f" ({v.distance_m:.3f} m apart)"
+    return text
+
+
+def outcome_text(view: TraceView) -> str:
+    """"no violation", or each violation as `violation_text` says it, joined by "; "."""
+    return "; ".join(violation_text(v) for v in view.violations) or "no violation"
+
+
+def collision_text(v: TraceViolation) -> str:
+    """The collision line of a text report: who, how, from which cells, when they touch."""
+    cells = " and ".join(f"({c[0]},{c[1]})" for c in v.cells)
+    when = "?" if v.time_ms is None else f"{v.time_ms:.3f}".rstrip("0").rstrip(".")
+    return f"collision ({v.kind or ''}): {' & '.join(v.robots)} moving from {cells}, " \
+           f"contact at {when} ms"
 
 
 def run_json(run: Run, trace_path: Path | None) -> dict[str, Any]:
@@ -31,8 +68,9 @@ def run_json(run: Run, trace_path: Path | None) -> dict[str, Any]:
 def run_text(system: RobotSystem, run: Run, trace_path: Path | None, elapsed: float,
              mismatch: str | None, replayed: Trace | None) -> str:
     end_ms = run.final.time if run.final else 0
-    lines = [f"run of {system.scenario.name}: ended '{run.trace.end}' at {end_ms} ms "
-             f"({len(run.trace.steps)} instants, {len(run.trace.choices)} choices, "
+    view = TraceView.of(run.trace, system.scenario.robots)
+    lines = [f"run of {system.scenario.name}: ended '{view.end}' at {end_ms} ms "
+             f"({len(view.times)} instants, {len(run.trace.choices)} choices, "
              f"{elapsed:.2f} s)"]
     lines.append("  robot  final    arrival ms  moves  waits  backoffs  replans")
     for r in run.robots:
@@ -44,11 +82,7 @@ def run_text(system: RobotSystem, run: Run, trace_path: Path | None, elapsed: fl
         if p["verdict"] == "violated":
             line += f" at {p['time_ms']} ms: {p['detail']}"
         lines.append(line)
-    for v in run.trace.violations:
-        if v["property"] == "no_collision":
-            cells = " and ".join(f"({c[0]},{c[1]})" for c in v.get("cells", []))
-            lines.append(f"  collision ({v.get('kind', '')}): {' & '.join(v['robots'])} "
-                         f"moving from {cells}, contact at {v.get('exact_time_ms')} ms")
+    lines += [f"  {collision_text(v)}" for v in view.violations if v.property == "no_collision"]
     if trace_path:
         lines.append(f"  trace written to {trace_path}")
     if replayed is not None:

@@ -15,6 +15,7 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from tamodel import discretization as disc
 from tamodel.model.compiled import CompiledEdge, CompiledNetwork, ModelError, State
 from tamodel.properties import PropertyChecker, Violation
 from tamodel.scenario import PROPERTIES
@@ -118,6 +119,11 @@ class Interpreter:
         self.robot_of = {p.name: self.ids[dict(p.args)["i"]] for p in system.network.processes}
         self.ctl = [self.cn.proc_index[process_name(CONTROLLER, rid)] for rid in self.ids]
         self.mov = [self.cn.proc_index[process_name(MOVER, rid)] for rid in self.ids]
+        res = system.scenario.map.resolution
+        self.lanes = [disc.all_lane_offsets(res, r.length, r.width, r.safe_margin, r.stop_zone)
+                      for r in system.scenario.robots]  # the offsets the LANE table holds
+        self.rdir = system.network.table("RDIR").values
+        self.rbase = system.network.table("RBASE").values
 
     def snapshot(self, s: State) -> tuple[dict[str, Any], ...]:
         """Every robot's state as the trace shows it."""
@@ -127,9 +133,10 @@ class Interpreter:
         for k, rid in enumerate(self.ids):
             loc = cn.loc_names[self.ctl[k]][s.loc[self.ctl[k]]]
             x, y = self.props.position(s, k)
+            mode = CONTROLLER_MODE[loc]
             out.append({
                 "id": rid,
-                "mode": CONTROLLER_MODE[loc],
+                "mode": mode,
                 "location": loc,
                 "mover": cn.loc_names[self.mov[k]][s.loc[self.mov[k]]],
                 "cell": [cn.read(s, "fx", k), cn.read(s, "fy", k)],
@@ -137,6 +144,9 @@ class Interpreter:
                 "perceived": [cn.read(s, "px", k), cn.read(s, "py", k)],
                 "pos": [round(float(x), 4), round(float(y), 4)],
                 "heading": cn.read(s, "head", k),
+                "turn_ms": cn.read(s, "tturn", k),
+                "cross_ms": cn.read(s, "tcross", k),
+                "lane": self.lane(s, k, mode),
                 "route": cn.read(s, "route", k) - self.system.route_base[k],
                 "index": cn.read(s, "idx", k),
                 "waits": cn.read(s, "waits", k),
@@ -147,6 +157,16 @@ class Interpreter:
                 ],
             })
         return tuple(out)
+
+    def lane(self, s: State, k: int, mode: str) -> list[list[int]]:
+        """The cells robot k's controller checks for its next forward move: the move under
+        way (MOVING) or the one it waits for (WAITING); none otherwise."""
+        if mode not in ("MOVING", "WAITING"):
+            return []
+        cn = self.cn
+        fx, fy = cn.read(s, "fx", k), cn.read(s, "fy", k)
+        d = self.rdir[self.rbase[cn.read(s, "route", k)] + cn.read(s, "idx", k)]
+        return [[fx + dx, fy + dy] for dx, dy in self.lanes[k][d]]
 
     def run(self, chooser: Chooser, horizon: int | None = None, engine: str = "simulate",
             stop_at_violation: bool = True, record_steps: bool = True,

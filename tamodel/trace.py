@@ -19,7 +19,10 @@ from tamodel.errors import InputError
 from tamodel.files import write_atomic
 
 FORMAT = "tamodel-trace"
-VERSION = 1
+VERSION = 2  # 2: robot records carry turn_ms, cross_ms and lane (what pictures need)
+# what every robot record holds: the typed view (tamodel.trace_view) reads all of these
+ROBOT_KEYS = ("id", "mode", "location", "mover", "cell", "to", "perceived", "pos", "heading",
+              "turn_ms", "cross_ms", "lane", "route", "index", "waits", "replans", "record")
 
 
 @dataclass(frozen=True)
@@ -114,7 +117,8 @@ def load_trace(path: Path) -> Trace:
                          found=raw.get("format") if isinstance(raw, dict) else type(raw).__name__)
     if raw.get("version") != VERSION:
         raise InputError(path, "version", "unsupported trace version", expected=str(VERSION),
-                         found=raw.get("version"))
+                         found=raw.get("version"),
+                         hint="re-run the command that wrote it")
     try:
         choices = [Choice(int(c["time"]), str(c["process"]), str(c["label"]),
                           {str(k): int(x) for k, x in c["values"].items()})
@@ -126,6 +130,12 @@ def load_trace(path: Path) -> Trace:
                  tuple(s["robots"]))
             for s in raw["steps"]
         ]
+        for n, step in enumerate(steps):
+            for k, robot in enumerate(step.robots):
+                missing = [key for key in ROBOT_KEYS if key not in robot]
+                if missing:
+                    raise InputError(path, f"steps[{n}].robots[{k}]", "robot record incomplete",
+                                     expected=", ".join(ROBOT_KEYS), found=missing)
         return Trace(str(raw["scenario"]), str(raw["digest"]), str(raw["engine"]),
                      int(raw["horizon"]), choices, steps, list(raw["violations"]),
                      str(raw["end"]), dict(raw.get("properties", {})),

@@ -15,20 +15,15 @@ from PIL import Image, ImageSequence
 
 from tamodel.errors import InputError
 from tamodel.gridmap import OCCUPIED
-from tamodel.pictures import OCCUPIED_RGB, ROBOT_COLOURS, auto_scale, cell_centre_px
+from tamodel.motion import Motion
+from tamodel.pictures import CONTACT_RGB, OCCUPIED_RGB, ROBOT_COLOURS, auto_scale, cell_centre_px
+from tamodel.run_report import outcome_text
 from tamodel.scenario_loader import load_scenario
 from tamodel.simulate import Interpreter, RandomChooser
 from tamodel.system import RobotSystem, build_system
 from tamodel.trace import Step, Trace, load_trace
-from tamodel.trace_pictures import (
-    CONTACT_RGB,
-    end_time_ms,
-    frame_times,
-    outcome_text,
-    positions_at,
-    run_gif,
-    run_png,
-)
+from tamodel.trace_pictures import frame_times, run_gif, run_png
+from tamodel.trace_view import TraceView, Wait
 
 ROOT = Path(__file__).resolve().parent.parent
 Case = tuple[RobotSystem, Trace]
@@ -66,6 +61,10 @@ def _an_obstacle_cell(system: RobotSystem) -> tuple[int, int]:
     return int(xs[len(xs) // 2]), int(ys[len(ys) // 2])
 
 
+def _view(case: Case) -> TraceView:
+    return TraceView.of(case[1], case[0].scenario.robots)
+
+
 def _pixels_of(img: Image.Image, colour: tuple[int, int, int]) -> npt.NDArray[np.bool_]:
     hits: npt.NDArray[np.bool_] = np.all(np.asarray(img.convert("RGB")) == colour, axis=2)
     return hits
@@ -75,19 +74,21 @@ def test_cases_are_the_documented_runs(working: Case, colliding: Case) -> None:
     assert working[1].end == "finished" and working[1].violations == []
     v = colliding[1].violations[0]
     assert (v["property"], v["robots"], v["time_ms"]) == ("no_collision", ["r3", "r4"], 3175)
-    assert end_time_ms(working[1]) == 16667 and end_time_ms(colliding[1]) == 3175.721
+    assert _view(working).end_ms == 16667 and _view(colliding).end_ms == 3175.721
 
 
 def test_positions_interpolate_and_extrapolate_exactly(colliding: Case) -> None:
     system, trace = colliding
-    # r3 at 3094 ms is at (28, 27.4975) and at 3111 ms at (28, 27.4121): halfway at 3102.5
+    motion = Motion(_view(colliding))
+    # r3 at 3094 ms is at (28, 27.4975) and at 3111 ms at (28, 27.4121) (as recorded, to
+    # 4 decimals): halfway at 3102.5, on the line between, within the records' rounding
     assert [s.time for s in trace.steps[-4:-2]] == [3094, 3111]
-    x, y = positions_at(system, trace, 3102.5)[2]
-    assert (x, y) == pytest.approx((28.0, 27.4548), abs=1e-9)
-    # the run stops at the contact, 29.7 ms after its last step: extrapolated at the
-    # model's crossing rate the pair is exactly the collision distance (0.2 m) apart
+    x, y = motion.position(2, 3102.5)
+    assert (x, y) == pytest.approx((28.0, 27.4548), abs=1e-4)
+    # the run stops at the contact, 29.7 ms after its last step: carried on at the
+    # crossing's own rate the pair is exactly the collision distance (0.2 m) apart
     v = trace.violations[0]
-    p = positions_at(system, trace, v["exact_time_ms"])
+    p = motion.positions(v["exact_time_ms"])
     gap = math.dist(p[2], p[3]) * system.scenario.map.resolution
     assert gap == pytest.approx(0.2, abs=1e-5)
     assert v["distance_m"] < gap  # the closest approach lies later, inside the same delay
@@ -107,8 +108,8 @@ def test_frame_times() -> None:
 
 
 def test_outcome_text(working: Case, colliding: Case) -> None:
-    assert outcome_text(working[1]) == "no violation"
-    assert outcome_text(colliding[1]) == (
+    assert outcome_text(_view(working)) == "no violation"
+    assert outcome_text(_view(colliding)) == (
         "no_collision violated at 3175.7 ms: r3 & r4 crossing/merge (0.198 m apart)")
 
 
@@ -222,10 +223,6 @@ def test_a_trace_of_other_robots_is_refused(working: Case, tmp_path: Path) -> No
 
 def test_gif_lane_of_a_waiting_robot_is_the_lane_of_the_move_it_waits_for() -> None:
     from tamodel import discretization as disc
-    from tamodel.scenario_loader import load_scenario
-    from tamodel.simulate import Interpreter, RandomChooser
-    from tamodel.system import build_system
-    from tamodel.trace_pictures import _lane
 
     system = build_system(load_scenario(ROOT / "scenarios" / "wait-pass.yaml"))
     run = Interpreter(system).run(RandomChooser(0))
@@ -233,8 +230,9 @@ def test_gif_lane_of_a_waiting_robot_is_the_lane_of_the_move_it_waits_for() -> N
     waiting = next(s.robots[k] for s in run.trace.steps if s.robots[k]["mode"] == "WAITING")
     route = system.trees["waiter"].routes[waiting["route"]].cells
     here, nxt = route[waiting["index"]], route[waiting["index"] + 1]
-    lane = _lane(system, k, waiting)
-    assert nxt in lane and here not in lane
+    wait = next(s for s in _view((system, run.trace)).tracks[k].segments if isinstance(s, Wait))
+    lane = wait.lane
+    assert wait.cell == here and nxt in lane and here not in lane
     assert len(lane) == len(disc.lane_offsets(
         disc.heading_of(nxt[0] - here[0], nxt[1] - here[1]), 0.255, 0.2, 0.2, 0.02,
         system.scenario.robots[k].stop_zone))
