@@ -71,7 +71,7 @@ def frame_times(end_ms: float, fps: int = 10, speedup: float = 4.0,
     return [i * step for i in range(before)] + [end_ms]
 
 
-def _caption(system: RobotSystem, view: TraceView, t: float) -> list[Caption]:
+def _caption(view: TraceView, t: float) -> list[Caption]:
     modes = [Caption("disc", f"{track.id} {track.segment_at(t).mode[:1]}", robot_colour(k))
              for k, track in enumerate(view.tracks)]
     slot = int(font().getlength(f"t = {fmt_ms(view.end_ms)}8.8 ms")) + 16
@@ -110,7 +110,7 @@ def _frame(sc: Scene, motion: Motion, t: float, hit: Contact | None) -> Image.Im
     view = motion.view
     img = sc.background.copy()
     pen = sc.pen(img)
-    draw_caption(pen.draw, _caption(sc.system, view, t), img.width)
+    draw_caption(pen.draw, _caption(view, t), img.width)
     for k, points in enumerate(motion.paths(t)):
         pen.path(points, blend(robot_colour(k), WHITE, TRAIL_SHARE), max(1, sc.line_width // 2))
     _draw_lanes(pen, sc, view, t)
@@ -165,7 +165,7 @@ def run_gif(system: RobotSystem, trace: Trace, path: Path, fps: int = 10, speedu
     motion = Motion(view)
     times = frame_times(view.end_ms, fps, speedup, max_frames)
     width = auto_scale(system.scenario.map) * system.scenario.map.width
-    sc = scene(system, measure(_caption(system, view, view.end_ms), width))
+    sc = scene(system, measure(_caption(view, view.end_ms), width))
     draw_starts_and_goals(sc.pen(sc.background), system.scenario.robots)
     palette = _palette(sc.background)
     hit = contact(motion, widths(system))
