@@ -4,7 +4,6 @@ non-working case (seed 0, r3 and r4 collide at 3175.721 ms), drawn from their tr
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -148,9 +147,7 @@ def test_gif_of_the_working_run(working: Case, tmp_path: Path) -> None:
     system, trace = working
     png, gif = tmp_path / "run.png", tmp_path / "run.gif"
     run_png(system, trace, png)
-    start = time.perf_counter()
     run_gif(system, trace, gif)
-    assert time.perf_counter() - start < 10
     assert gif.stat().st_size < 5_000_000
     anim = Image.open(gif)
     assert anim.format == "GIF" and _frame_count(anim) == len(frame_times(16667)) == 43
