@@ -143,6 +143,10 @@ class Interpreter:
                     row[ob.name] = values
                 elif ob.shape == "pairs":
                     row[ob.name] = [values[j:j + 2] for j in range(0, len(values), 2)]
+                elif ob.shape == "lane":  # (x, y, heading): the cells the next move checks
+                    x, y, d = values
+                    row[ob.name] = [[x + dx, y + dy] for dx, dy in view.lanes[d]] \
+                        if mode in view.lane_modes else []
                 else:  # ratio: (X, Y, D) shown as X/D, Y/D
                     x, y, d = values
                     row[ob.name] = [round(x / d, 4), round(y / d, 4)]

@@ -369,7 +369,7 @@ def build_system(sc: Scenario) -> RobotSystem:
         meta={"robots": [r.id for r in robots], "map_width": width},
     )
     model = Model(net, _properties(sc, bodies, windows.pairs, horizon),
-                  tuple(_view(k, n, route_base[k], bodies[k]) for k in range(n)),
+                  tuple(_view(k, n, route_base[k], bodies[k], geoms[k].lanes) for k in range(n)),
                   horizon, str(sc.path), sc.digest, _choice_size(sc))
     return RobotSystem(sc, model, trees, tuple(route_base), undisturbed)
 
@@ -445,7 +445,8 @@ def _body(k: int, robot_id: str, tree: RouteTree, cross: list[int], jitter: int)
     )
 
 
-def _view(k: int, n: int, route_base: int, body: Body) -> RobotView:
+def _view(k: int, n: int, route_base: int, body: Body,
+          lanes: tuple[tuple[Cell, ...], ...]) -> RobotView:
     """What the trace shows of robot k, in the order the trace format lists it."""
     def at(name: str, index: int = k) -> Var:
         return Var(name, Const(index))
@@ -462,6 +463,11 @@ def _view(k: int, n: int, route_base: int, body: Body) -> RobotView:
             Observable("perceived", (at("px"), at("py")), "list"),
             Observable("pos", body.position(), "ratio"),
             Observable("heading", (at("head"),)),
+            Observable("turn_ms", (at("tturn"),)),
+            Observable("cross_ms", (at("tcross"),)),
+            # the lane of the move under way or waited for: from the route's next heading
+            Observable("lane", (at("fx"), at("fy"),
+                                Table("RDIR", Table("RBASE", at("route")) + at("idx"))), "lane"),
             Observable("route", (at("route") - route_base,)),
             Observable("index", (at("idx"),)),
             Observable("waits", (at("waits"),)),
@@ -470,6 +476,8 @@ def _view(k: int, n: int, route_base: int, body: Body) -> RobotView:
                                        for e in (at("recx", k * n + j), at("recy", k * n + j))),
                        "pairs"),
         ),
+        lanes,
+        ("MOVING", "WAITING"),
     )
 def _start_heading(r: RobotSpec, cells: tuple[Cell, ...]) -> int:
     """Initial heading: given, else that of the first move (no turn at the start)."""

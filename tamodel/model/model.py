@@ -147,12 +147,13 @@ Property = BadState | NoCollision | Deadline | NoCycle
 
 @dataclass(frozen=True)
 class Observable:
-    """A value the trace shows for a robot: one expression, a list, a list of pairs, or a
-    position (X, Y, D) shown as X/D, Y/D."""
+    """A value the trace shows for a robot: one expression, a list, a list of pairs, a
+    position (X, Y, D) shown as X/D, Y/D, or a lane (x, y, heading) shown as the cells of
+    the robot's lane for that heading from (x, y)."""
 
     name: str
     exprs: tuple[Expr, ...]
-    shape: str = "scalar"  # scalar | list | pairs | ratio
+    shape: str = "scalar"  # scalar | list | pairs | ratio | lane
 
 
 @dataclass(frozen=True)
@@ -164,6 +165,8 @@ class RobotView:
     mover: str
     modes: Mapping[str, str]  # controller location -> robot mode (READY, MOVING, ...)
     observables: tuple[Observable, ...]
+    lanes: tuple[tuple[Cell, ...], ...] = ()  # per heading: cell offsets the lane check reads
+    lane_modes: tuple[str, ...] = ()  # the modes in which a trace shows the lane
 
 
 @dataclass(frozen=True, eq=False)
