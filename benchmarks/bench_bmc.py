@@ -3,6 +3,7 @@
     python benchmarks/bench_bmc.py [--timeout S] [--only NAME...] [--engines auto,explicit,z3]
     python benchmarks/bench_bmc.py --only thesis-nonworking-noisy --engines z3 --timeout 30 \
         --profile 10
+    python benchmarks/bench_bmc.py --baseline e883c28   # every row before and after, one run
 
 One row per (scenario, engine). Each row runs in a fresh Python subprocess, so rows
 do not share caches, the Z3 context or the heap, and the peak memory of a row
@@ -118,6 +119,8 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
     sc = load_scenario(SCENARIOS / f"{case.scenario}.yaml")
     system = build_system(sc)
     build_s = time.perf_counter() - t0
+    # engines take the model; a baseline from before the model layer takes the system
+    model = getattr(system, "model", system)
     props = list(case.properties or sc.check.properties)
     prof = cProfile.Profile() if profile else None
     t1 = time.perf_counter()
@@ -126,13 +129,13 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
     if case.engine == "z3-linear":
         from tamodel.engines.bmc import Bmc
 
-        result = Bmc(system.model, props, collision="linear").run(None, timeout)
+        result = Bmc(model, props, collision="linear").run(None, timeout)
     elif case.engine in ("k-induction", "prove-explicit", "prove-invariant"):
         from tamodel.engines.dispatch import prove
 
-        result = prove(system.model, props, timeout, engine=case.engine.removeprefix("prove-"))
+        result = prove(model, props, timeout, engine=case.engine.removeprefix("prove-"))
     else:
-        result = check(system.model, props, case.engine, timeout)
+        result = check(model, props, case.engine, timeout)
     if prof is not None:
         prof.disable()
     wall = time.perf_counter() - t1
@@ -154,11 +157,19 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
 
 
 # -- the parent: one subprocess per row, then the table -----------------------------------
-def snapshot() -> Path:
-    """Copy tamodel/ aside so that every row runs the same code while the tree is edited."""
+def snapshot(rev: str | None = None) -> Path:
+    """Copy tamodel/ aside so that every row runs the same code while the tree is edited
+    (with `rev`: tamodel/ as committed at that revision, for a baseline)."""
     snap = Path(tempfile.mkdtemp(prefix="bench_bmc-"))
-    shutil.copytree(ROOT / "tamodel", snap / "tamodel",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    if rev is None:
+        shutil.copytree(ROOT / "tamodel", snap / "tamodel",
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        return snap
+    archive = subprocess.run(["git", "archive", rev, "tamodel"], capture_output=True, cwd=ROOT)
+    if archive.returncode != 0:
+        raise SystemExit(f"bench_bmc: cannot read tamodel/ at {rev!r}: "
+                         f"{archive.stderr.decode().strip()}")
+    subprocess.run(["tar", "-x", "-C", str(snap)], input=archive.stdout, check=True)
     return snap
 
 
@@ -222,6 +233,23 @@ def cells(case: Case, row: dict[str, Any]) -> tuple[str, ...]:
     return (case.scenario, str(row["robots"]), engine_cell(case, row), str(row["props"]),
             depth_cell(row), f"{row['time_s']:.2f}", f"{row['build_s']:.2f}",
             solver_cell(row), states_cell(row), f"{row['maxrss_mb']:.0f}", verdicts)
+
+
+COMPARE_HEADER = ("scenario", "engine", "before s", "after s", "after/before", "build before",
+                  "build after", "states before", "states after", "verdicts")
+
+
+def compare_cells(case: Case, b: dict[str, Any], a: dict[str, Any]) -> tuple[str, ...]:
+    """One row of the before/after table; the verdicts column says whether they agree."""
+    if "error" in a or "error" in b:
+        return (case.scenario, case.engine, "-", "-", "-", "-", "-", "-", "-",
+                f"ERROR {a.get('error') or b.get('error')}")
+    same = a["verdicts"] == b["verdicts"]
+    ratio = a["time_s"] / b["time_s"] if b["time_s"] > 0 else float("nan")
+    return (case.scenario, engine_cell(case, a), f"{b['time_s']:.2f}", f"{a['time_s']:.2f}",
+            f"{ratio:.2f}", f"{b['build_s']:.2f}", f"{a['build_s']:.2f}", states_cell(b),
+            states_cell(a), ("same: " if same else f"CHANGED from {b['verdicts']}: ")
+            + a["verdicts"])
 
 
 def table(rows: list[tuple[str, ...]]) -> str:
@@ -292,6 +320,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="comma list of the rows' engines to keep (auto rows say what ran)")
     p.add_argument("--profile", type=int, default=0, metavar="N",
                    help="cProfile each case and print its top N cumulative entries")
+    p.add_argument("--baseline", metavar="REV",
+                   help="also run every row on tamodel/ at git revision REV, interleaved "
+                   "with the current code, and print both with their time ratio")
     p.add_argument("--child", help=argparse.SUPPRESS)
     return p.parse_args(argv)
 
@@ -314,19 +345,29 @@ def main(argv: list[str] | None = None) -> int:
     print(f"timeout {args.timeout:g} s per case; one subprocess per row, all on a snapshot of "
           "tamodel/ taken at the start", flush=True)
     code = snapshot()
+    base = snapshot(args.baseline) if args.baseline else None
     results = []
+    before: list[dict[str, Any]] = []
     try:
         for case in cases:
             print(f"  running {case.scenario} / {case.engine} ...", file=sys.stderr, flush=True)
+            if base is not None:  # interleaved, so both see the same machine load
+                before.append(spawn(case, args.timeout, args.profile, base))
             results.append((case, spawn(case, args.timeout, args.profile, code)))
     finally:
         shutil.rmtree(code, ignore_errors=True)
+        if base is not None:
+            shutil.rmtree(base, ignore_errors=True)
     for _, row in results:
         if row.get("code", str(code)) != str(code):
             raise SystemExit(f"bench_bmc: a row ran the code in {row['code']}, not the snapshot")
     print(table([HEADER] + [cells(c, r) for c, r in results]))
     for line in ratios(results):
         print(line)
+    if before:
+        print(f"\nbefore ({args.baseline}) and after, same rows, interleaved in this run:")
+        print(table([COMPARE_HEADER] + [compare_cells(c, b, r)
+                                        for (c, r), b in zip(results, before, strict=True)]))
     for case, row in results:
         if row.get("profile"):
             print(f"\nprofile of {case.scenario} / {case.engine} (top {args.profile} cumulative):")
