@@ -129,7 +129,10 @@ def run_case(case: Case, timeout: float, profile: int) -> dict[str, Any]:
     if case.engine == "z3-linear":
         from tamodel.engines.bmc import Bmc
 
-        result = Bmc(model, props, collision="linear").run(None, timeout)
+        engine = Bmc(model, props, collision="linear")
+        # the engine interface; a baseline from before it has `run`
+        result = (engine.check_until(None, timeout) if hasattr(engine, "check_until")
+                  else engine.run(None, timeout))
     elif case.engine in ("k-induction", "prove-explicit", "prove-invariant"):
         from tamodel.engines.dispatch import prove
 

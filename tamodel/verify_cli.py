@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from tamodel.engines.dispatch import ENGINES, PROVE_ENGINES, check, prove
-from tamodel.engines.results import BmcResult, EngineError
+from tamodel.engines.results import CheckResult, EngineError
 from tamodel.errors import InputError
 from tamodel.scenario import PROPERTIES
 
@@ -33,7 +33,7 @@ def _setup(args: argparse.Namespace) -> tuple[Any, list[str]]:
     return build_system(sc), props
 
 
-def _write_outputs(args: argparse.Namespace, system: Any, result: BmcResult) -> dict[str, str]:
+def _write_outputs(args: argparse.Namespace, system: Any, result: CheckResult) -> dict[str, str]:
     """Trace files for every counterexample; pictures of the first (collisions first)."""
     out_dir = Path(args.out)
     traces: dict[str, str] = {}
@@ -59,7 +59,7 @@ def _write_outputs(args: argparse.Namespace, system: Any, result: BmcResult) -> 
     return traces
 
 
-def _report(args: argparse.Namespace, system: Any, result: BmcResult, what: str) -> int:
+def _report(args: argparse.Namespace, system: Any, result: CheckResult, what: str) -> int:
     from tamodel.cli import EXIT_OK, EXIT_UNKNOWN, EXIT_VIOLATED, emit
 
     traces = _write_outputs(args, system, result)

@@ -15,8 +15,8 @@ import pytest
 from tamodel.engines.bmc import Bmc
 from tamodel.engines.dispatch import check, prove
 from tamodel.engines.explicit import Explorer
-from tamodel.engines.results import BmcResult
-from tamodel.engines.search import random_search
+from tamodel.engines.results import CheckResult
+from tamodel.engines.search import RandomSearch
 from tamodel.replay import first_difference
 from tamodel.scenario_loader import load_scenario
 from tamodel.simulate import Interpreter, ListChooser
@@ -32,7 +32,7 @@ def system(name: str) -> RobotSystem:
     return build_system(load_scenario(ROOT / "scenarios" / f"{name}.yaml"))
 
 
-def assert_replays(sys_: RobotSystem, result: BmcResult, tmp_path: Path) -> None:
+def assert_replays(sys_: RobotSystem, result: CheckResult, tmp_path: Path) -> None:
     """Each violated property's trace, written and read back, re-runs identically."""
     for name, v in result.properties.items():
         if v.verdict != "violated":
@@ -47,7 +47,7 @@ def assert_replays(sys_: RobotSystem, result: BmcResult, tmp_path: Path) -> None
         assert first_difference(recorded, rerun.trace) is None
 
 
-def verdicts(result: BmcResult) -> dict[str, str]:
+def verdicts(result: CheckResult) -> dict[str, str]:
     return {n: v.verdict for n, v in result.properties.items()}
 
 
@@ -58,7 +58,7 @@ def test_explicit_proves_merge2_safe_but_late_for_the_horizon(tmp_path: Path) ->
     run that ends before it: the explicit engine once missed exactly this case.)
     """
     sys_ = system("merge-2")
-    r = Explorer(sys_.model, ALL).run(60)
+    r = Explorer(sys_.model, ALL).check_until(None, 60)
     assert verdicts(r) == {"no_collision": "holds", "in_free_space": "holds",
                            "no_stuck": "holds", "all_reach": "violated"}
     assert r.covered and r.properties["no_collision"].scope == "horizon"
@@ -67,7 +67,7 @@ def test_explicit_proves_merge2_safe_but_late_for_the_horizon(tmp_path: Path) ->
 
 
 def test_explicit_finds_the_merge_collision_at_its_exact_time(tmp_path: Path) -> None:
-    r = Explorer(system("small-merge").model, ALL).run(60)
+    r = Explorer(system("small-merge").model, ALL).check_until(None, 60)
     v = r.properties["no_collision"]
     assert v.verdict == "violated" and v.time_ms == 227  # 510 - 200*sqrt(2) = 227.157 ms
     assert verdicts(r)["no_stuck"] == "holds"
@@ -86,20 +86,20 @@ def test_explicit_corridor_headon_ends_stuck_and_never_loops(tmp_path: Path) -> 
 def test_search_finds_the_collision_that_free_timing_allows(tmp_path: Path) -> None:
     """With free phases and +-50 ms jitter the robots of merge-2 can collide."""
     sys_ = system("small-merge-any")
-    r = random_search(sys_.model, ["no_collision"], sys_.horizon, 20.0, lambda _m: None)
+    r = RandomSearch(sys_.model, ["no_collision"]).check_until(None, 20.0)
     assert verdicts(r)["no_collision"] == "violated"
     assert_replays(sys_, r, tmp_path)
 
 
 def test_z3_decides_a_deterministic_case_without_the_solver() -> None:
-    r = Bmc(system("thesis-working").model, ["no_collision", "all_reach"]).run(timeout=60)
+    r = Bmc(system("thesis-working").model, ["no_collision", "all_reach"]).check_until(None, 60)
     assert verdicts(r) == {"no_collision": "holds", "all_reach": "holds"}
     assert r.covered and r.solver_calls == 0
 
 
 def test_z3_and_explicit_agree_on_the_merge_collision(tmp_path: Path) -> None:
-    z = Bmc(system("small-merge").model, ["no_collision"]).run(timeout=60)
-    e = Explorer(system("small-merge").model, ["no_collision"]).run(60)
+    z = Bmc(system("small-merge").model, ["no_collision"]).check_until(None, 60)
+    e = Explorer(system("small-merge").model, ["no_collision"]).check_until(None, 60)
     assert z.properties["no_collision"].time_ms == e.properties["no_collision"].time_ms == 227
     assert_replays(system("small-merge"), z, tmp_path)
 
@@ -107,14 +107,14 @@ def test_z3_and_explicit_agree_on_the_merge_collision(tmp_path: Path) -> None:
 def test_z3_solves_for_the_backoff_choices_that_strand_a_robot(tmp_path: Path) -> None:
     """The back-off lengths are solver variables; the model the solver picks replays."""
     sys_ = system("corridor-headon")
-    r = Bmc(sys_.model, ["no_stuck"]).run(timeout=60)
+    r = Bmc(sys_.model, ["no_stuck"]).check_until(None, 60)
     assert verdicts(r) == {"no_stuck": "violated"}
     assert r.solver_calls > 0 and r.stats["choice_vars"] > 0
     assert_replays(sys_, r, tmp_path)
 
 
 def test_z3_timeout_is_a_verdict() -> None:
-    r = Bmc(system("thesis-nonworking-noisy").model, ["no_stuck"]).run(timeout=2)
+    r = Bmc(system("thesis-nonworking-noisy").model, ["no_stuck"]).check_until(None, 2)
     assert verdicts(r) == {"no_stuck": "unknown"} and r.stopped == "timeout"
 
 
@@ -140,8 +140,8 @@ def test_k_induction_finds_the_merge_collision_in_its_base_case(tmp_path: Path) 
 @pytest.mark.parametrize("name", ["thesis-working", "thesis-nonworking"])
 def test_thesis_cases_as_given_hold_in_both_engines(name: str) -> None:
     props = ["no_collision", "no_stuck", "all_reach"]
-    e = Explorer(system(name).model, props).run(60)
-    z = Bmc(system(name).model, props).run(timeout=60)
+    e = Explorer(system(name).model, props).check_until(None, 60)
+    z = Bmc(system(name).model, props).check_until(None, 60)
     assert verdicts(e) == verdicts(z) == dict.fromkeys(props, "holds")
     assert e.covered and z.covered
 
@@ -191,3 +191,25 @@ def test_bmc_json_reports_every_robot_even_when_everything_holds(tmp_path: Path)
     assert [(r["id"], r["final_mode"], r["arrival_ms"]) for r in data["robots"]] == [
         ("r1", "DONE", 9370), ("r2", "DONE", 14892), ("r3", "DONE", 16667),
         ("r4", "DONE", 15969), ("r5", "DONE", 13118)]
+
+
+def test_every_engine_has_one_interface_and_gives_the_same_verdict() -> None:
+    """explicit, z3, search, the invariant proof and k-induction: each an Engine, each
+    finding small-merge's collision, each witness a replayed run at the same contact."""
+    from tamodel.engines.induction import KInduction
+    from tamodel.engines.invariant import InvariantProof
+    from tamodel.engines.results import Engine
+
+    model = system("small-merge").model
+    engines = [Explorer(model, ["no_collision"]), Bmc(model, ["no_collision"]),
+               RandomSearch(model, ["no_collision"]), InvariantProof(model, ["no_collision"]),
+               KInduction(model, ["no_collision"])]
+    contacts = set()
+    for engine in engines:
+        assert isinstance(engine, Engine)
+        result = engine.check_until(None, 60)
+        assert result.properties["no_collision"].verdict == "violated", type(engine).__name__
+        run = result.witness("no_collision")
+        assert run is not None
+        contacts.add(next(v.time_ms for v in run.violations if v.property == "no_collision"))
+    assert contacts == {227}

@@ -30,7 +30,7 @@ def system(name: str) -> RobotSystem:
 def explored(name: str, props: list[str]) -> tuple[Explorer, set[tuple[int, ...]]]:
     e = Explorer(system(name).model, props, None, unbounded=True)
     e.collect_states = True
-    e.run(60)
+    e.check_until(None, 60)
     return e, set(e.states)
 
 

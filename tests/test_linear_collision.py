@@ -99,8 +99,8 @@ def test_linear_flags_exactly_the_colliding_runs(name: str, seeds: range) -> Non
 ])
 def test_bmc_with_linear_collision_gives_the_exact_verdict(name: str, expected: str) -> None:
     sys_ = system(name)
-    exact = Bmc(sys_.model, ["no_collision"]).run(None, 60).properties["no_collision"]
-    linear = Bmc(sys_.model, ["no_collision"], collision="linear").run(None, 60)
+    exact = Bmc(sys_.model, ["no_collision"]).check_until(None, 60).properties["no_collision"]
+    linear = Bmc(sys_.model, ["no_collision"], collision="linear").check_until(None, 60)
     v = linear.properties["no_collision"]
     assert exact.verdict == v.verdict == expected
     if v.verdict == "violated":

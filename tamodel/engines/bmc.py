@@ -25,7 +25,7 @@ import z3
 from tamodel.engines.exact_collision import ExactCollision
 from tamodel.engines.linear_collision import LinearCollision
 from tamodel.engines.results import (
-    BmcResult,
+    CheckResult,
     EngineError,
     OutOfTime,
     PropertyVerdict,
@@ -133,7 +133,8 @@ class Bmc:
         return land(some_not_done, term)
 
     # -- the loop -------------------------------------------------------------------------
-    def run(self, max_depth: int | None = None, timeout: float | None = None) -> BmcResult:
+    def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
+        """Unroll up to `bound` instants (None: until the horizon is covered)."""
         t_start = time.monotonic()
         deadline = t_start + timeout if timeout else None
         open_props = list(self.props)
@@ -143,7 +144,7 @@ class Bmc:
         covered = False
         stopped = ""
         last_report = t_start
-        limit = max_depth if max_depth is not None else 10**7
+        limit = bound if bound is not None else 10**7
         try:
             while k < limit and open_props:
                 self.sn.deadline = deadline
@@ -210,7 +211,7 @@ class Bmc:
                                                  detail=f"no counterexample up to depth {k}")
         elapsed = time.monotonic() - t_start
         ordered = {p: verdicts[p] for p in self.props}
-        return BmcResult(ordered, k, self.horizon, covered, "z3", self.calls, self.solver_s,
+        return CheckResult(ordered, k, self.horizon, covered, "z3", self.calls, self.solver_s,
                          elapsed, stopped, {"constraints": len(self.sn.constraints),
                                             "choice_vars": len(self.selects)})
 
@@ -227,10 +228,3 @@ class Bmc:
                                   model_completion=True).as_long()
                 choices.append(Choice(int(when), rec.process, rec.label, values))
         return replay_counterexample(self.model, name, k, choices, self.horizon, "bmc-z3")
-
-
-def bmc(model: Model, properties: Sequence[str], max_depth: int | None = None,
-        timeout: float | None = None, horizon: int | None = None,
-        progress: Callable[[str], None] | None = None) -> BmcResult:
-    """Check `properties` by BMC; see Bmc."""
-    return Bmc(model, properties, horizon, progress).run(max_depth, timeout)

@@ -19,8 +19,8 @@ from collections.abc import Callable, Sequence
 
 from tamodel.engines.bmc import Bmc
 from tamodel.engines.explicit import Explorer
-from tamodel.engines.results import BmcResult, PropertyVerdict
-from tamodel.engines.search import random_search
+from tamodel.engines.results import CheckResult, PropertyVerdict
+from tamodel.engines.search import RandomSearch
 from tamodel.model.model import Model
 
 ENGINES = ("auto", "explicit", "z3", "search")
@@ -29,7 +29,7 @@ EXPLICIT_BRANCHING_LIMIT = 1e5
 
 def check(model: Model, properties: Sequence[str], engine: str = "auto",
           timeout: float = 120.0, depth: int | None = None, horizon: int | None = None,
-          progress: Callable[[str], None] | None = None) -> BmcResult:
+          progress: Callable[[str], None] | None = None) -> CheckResult:
     """Bounded check of `properties` up to the horizon with the chosen engine(s)."""
     say = progress or (lambda _m: None)
     horizon = model.horizon if horizon is None else horizon
@@ -37,22 +37,22 @@ def check(model: Model, properties: Sequence[str], engine: str = "auto",
                                 and model.choice_size <= EXPLICIT_BRANCHING_LIMIT):
         say(f"explicit exploration of every choice up to {horizon} ms")
         bounded = [p for p in properties if p != "no_livelock"]
-        result = Explorer(model, bounded, horizon, progress=say).run(timeout, max_depth=depth)
+        result = Explorer(model, bounded, horizon, progress=say).check_until(depth, timeout)
         if "no_livelock" in properties:
             # a lasso is a property of all time: look for a cycle in the whole state graph
             say("no_livelock: exploring the whole (clock-capped) state space for a cycle")
             loops = Explorer(model, ["no_livelock"], None, unbounded=True,
-                             progress=say).run(timeout)
+                             progress=say).check_until(None, timeout)
             result.properties["no_livelock"] = loops.properties["no_livelock"]
             result.properties = {p: result.properties[p] for p in properties}
         return result
     if engine == "z3":
         say(f"z3 BMC up to {horizon} ms")
-        return Bmc(model, properties, horizon, say).run(depth, timeout)
+        return Bmc(model, properties, horizon, say).check_until(depth, timeout)
     if engine == "search":
-        return random_search(model, properties, horizon, timeout, say)
+        return RandomSearch(model, properties, horizon, say).check_until(None, timeout)
     say("choice tree too wide to enumerate: random search for violations")
-    result = random_search(model, properties, horizon, timeout, say)
+    result = RandomSearch(model, properties, horizon, say).check_until(None, timeout)
     for verdict in result.properties.values():
         if verdict.verdict == "unknown":
             verdict.detail += (f"; about {model.choice_size:.1g} choice combinations are "
@@ -65,7 +65,7 @@ PROVE_ENGINES = ("invariant", "explicit", "k-induction")
 
 
 def prove(model: Model, properties: Sequence[str], timeout: float = 300.0,
-          progress: Callable[[str], None] | None = None, engine: str = "invariant") -> BmcResult:
+          progress: Callable[[str], None] | None = None, engine: str = "invariant") -> CheckResult:
     """Unbounded proof over the finite (clock-capped) state space.
 
     invariant (default): exhaustive exploration, then Z3 checks that the explored set
@@ -77,7 +77,7 @@ def prove(model: Model, properties: Sequence[str], timeout: float = 300.0,
     if engine == "k-induction":
         from tamodel.engines.induction import PROVABLE, KInduction
 
-        result = KInduction(model, properties, say).run(timeout)
+        result = KInduction(model, properties, say).check_until(None, timeout)
         for p in properties:
             if p not in PROVABLE:
                 result.properties[p] = PropertyVerdict(
@@ -91,8 +91,9 @@ def prove(model: Model, properties: Sequence[str], timeout: float = 300.0,
     if engine == "invariant":
         from tamodel.engines.invariant import InvariantProof
 
-        return InvariantProof(model, properties, say).run(timeout)
-    return Explorer(model, properties, None, unbounded=True, progress=say).run(timeout)
+        return InvariantProof(model, properties, say).check_until(None, timeout)
+    return Explorer(model, properties, None, unbounded=True, progress=say).check_until(None,
+                                                                                       timeout)
 
 
 __all__ = ["ENGINES", "PROVE_ENGINES", "check", "prove"]

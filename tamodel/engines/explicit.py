@@ -20,7 +20,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from tamodel.engines.results import BmcResult, OutOfTime, PropertyVerdict, replay_counterexample
+from tamodel.engines.results import CheckResult, OutOfTime, PropertyVerdict, replay_counterexample
 from tamodel.model.check import clock_ceiling
 from tamodel.model.compiled import Options, State
 from tamodel.model.model import Model, NoCycle
@@ -113,9 +113,10 @@ class Explorer:
             found.append(Violation("all_reach", s.time, (), "a run ends with a robot not DONE"))
         return found
 
-    def run(self, timeout: float | None = None, max_states: int | None = None,
-            max_depth: int | None = None) -> BmcResult:
-        """Explore every choice; with max_depth, instants beyond it are not expanded."""
+    def check_until(self, bound: int | None = None, timeout: float | None = None,
+                    max_states: int | None = None) -> CheckResult:
+        """Explore every choice; with a bound, instants beyond it are not expanded."""
+        max_depth = bound
         t0 = time.monotonic()
         deadline = t0 + timeout if timeout else None
         self.deadline = deadline
@@ -220,7 +221,7 @@ class Explorer:
                 verdicts[name] = PropertyVerdict(name, "unknown", depth, "depth",
                                                  detail=f"{stopped or 'stopped'} after "
                                                  f"{len(seen)} states, depth {depth}")
-        return BmcResult({p: verdicts[p] for p in self.props}, depth, self.horizon,
+        return CheckResult({p: verdicts[p] for p in self.props}, depth, self.horizon,
                          covered and not truncated,
                          "explicit", 0, 0.0, time.monotonic() - t0, stopped,
                          {"states": len(seen)})

@@ -33,7 +33,7 @@ import z3
 from tamodel.engines.explicit import clock_cap
 from tamodel.engines.linear_collision import LinearCollision
 from tamodel.engines.results import (
-    BmcResult,
+    CheckResult,
     EngineError,
     OutOfTime,
     PropertyVerdict,
@@ -204,7 +204,9 @@ class KInduction(FreshQueries):
         self.props = [p for p in properties if p in PROVABLE]
         self.progress = progress or (lambda _m: None)
 
-    def run(self, timeout: float | None = None, max_k: int = 10**6) -> BmcResult:
+    def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
+        """k-induction for k = 0, 1, ... up to `bound` (None: until the timeout)."""
+        max_k = bound if bound is not None else 10**6
         t0 = time.monotonic()
         deadline = t0 + timeout if timeout else None
         verdicts: dict[str, PropertyVerdict] = {}
@@ -223,7 +225,7 @@ class KInduction(FreshQueries):
                                              detail=f"k-induction: not proved, "
                                              f"{stopped or 'k limit'} at k = {k} "
                                              f"(no counterexample up to depth {k})")
-        return BmcResult({p: verdicts[p] for p in self.props}, k, self.model.horizon,
+        return CheckResult({p: verdicts[p] for p in self.props}, k, self.model.horizon,
                          False, "k-induction", self.calls, self.solver_s,
                          time.monotonic() - t0, stopped, {})
 

@@ -35,7 +35,7 @@ import z3
 
 from tamodel.engines.explicit import Explorer
 from tamodel.engines.induction import PROVABLE, Frame, FreshQueries, Unrolling
-from tamodel.engines.results import BmcResult, OutOfTime, PropertyVerdict
+from tamodel.engines.results import CheckResult, OutOfTime, PropertyVerdict
 from tamodel.engines.symbolic import SymState
 from tamodel.engines.values import Val, as_bool, settle, zb
 from tamodel.model.model import Model
@@ -52,8 +52,9 @@ class InvariantProof(FreshQueries):
         self.props = list(properties)
         self.progress = progress or (lambda _m: None)
 
-    def run(self, timeout: float | None = None) -> BmcResult:
-        """Explore; certify the safety properties in z3; the others keep the explorer's verdict.
+    def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
+        """Explore every reachable state (`bound` does not apply); certify the safety
+        properties in z3; the others keep the explorer's verdict.
 
         (no_livelock and all_reach are not safety properties: the explorer decides them
         on the same finite graph — a cycle, a run ending early.)
@@ -63,7 +64,7 @@ class InvariantProof(FreshQueries):
         explorer = Explorer(self.model, self.props, None, unbounded=True,
                             progress=self.progress)
         explorer.collect_states = True
-        explored = explorer.run(timeout)
+        explored = explorer.check_until(None, timeout)
         states = explorer.states
         verdicts = dict(explored.properties)
         todo = [p for p in self.props if p in PROVABLE and verdicts[p].verdict == "proved"]
@@ -87,7 +88,7 @@ class InvariantProof(FreshQueries):
                         p, "proved", 1, "forever",
                         detail=f"proved: the {len(states)} explored states are an inductive "
                         "invariant of the symbolic relation")
-        return BmcResult(verdicts, explored.depth, self.model.horizon, False, "invariant",
+        return CheckResult(verdicts, explored.depth, self.model.horizon, False, "invariant",
                          self.calls, self.solver_s, time.monotonic() - t0, stopped,
                          {"states": len(states)})
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 from tamodel.model.model import Model
 from tamodel.simulate import Interpreter, ListChooser, ReplayError, Run
@@ -45,7 +45,10 @@ class PropertyVerdict:
 
 
 @dataclass
-class BmcResult:
+class CheckResult:
+    """What an engine answers for the properties it was asked: a verdict each, and how far
+    it got (depth, horizon coverage, time, why it stopped)."""
+
     properties: dict[str, PropertyVerdict]
     depth: int
     horizon: int
@@ -56,6 +59,21 @@ class BmcResult:
     elapsed_s: float = 0.0
     stopped: str = ""  # "", "timeout", "interrupted", "depth"
     stats: dict[str, Any] = field(default_factory=dict)
+
+    def witness(self, name: str) -> Run | None:
+        """The replayed counterexample of a violated property (None when it is not violated)."""
+        return self.properties[name].run
+
+
+@runtime_checkable
+class Engine(Protocol):
+    """The one shape of every engine (in the manner of pono's prover interface): built on
+    a model and the properties to decide, asked to check up to a bound (instants; None
+    for as far as it goes) within a timeout. Counterexamples come back in the result,
+    replayed by the interpreter (`CheckResult.witness`)."""
+
+    def check_until(self, bound: int | None = None,
+                    timeout: float | None = None) -> CheckResult: ...
 
 
 

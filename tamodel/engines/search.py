@@ -11,14 +11,29 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 
-from tamodel.engines.results import BmcResult, PropertyVerdict, replay_counterexample
+from tamodel.engines.results import CheckResult, PropertyVerdict, replay_counterexample
 from tamodel.model.model import Model
 from tamodel.simulate import Interpreter, RandomChooser
 
 
-def random_search(model: Model, properties: Sequence[str], horizon: int,
-                  budget_s: float, progress: Callable[[str], None]) -> BmcResult:
-    """Seeded runs (seed 0, 1, ...) until every property is violated or the budget ends."""
+class RandomSearch:
+    """Seeded runs (seed 0, 1, ...) until every property is violated or the time is up."""
+
+    def __init__(self, model: Model, properties: Sequence[str], horizon: int | None = None,
+                 progress: Callable[[str], None] | None = None) -> None:
+        self.model = model
+        self.props = list(properties)
+        self.horizon = model.horizon if horizon is None else horizon
+        self.progress = progress or (lambda _m: None)
+
+    def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
+        """Runs to the horizon (`bound` does not apply) until `timeout` (None: 120 s)."""
+        return _search(self.model, self.props, self.horizon,
+                       120.0 if timeout is None else timeout, self.progress)
+
+
+def _search(model: Model, properties: Sequence[str], horizon: int,
+            budget_s: float, progress: Callable[[str], None]) -> CheckResult:
     t0 = time.monotonic()
     interp = Interpreter(model)
     found: dict[str, PropertyVerdict] = {}
@@ -38,5 +53,5 @@ def random_search(model: Model, properties: Sequence[str], horizon: int,
                                      detail=f"no violation in {seed} random runs")
                   for p in properties if p not in found}
     verdicts = {**open_props, **found}
-    return BmcResult({p: verdicts[p] for p in properties}, 0, horizon, False, "search",
+    return CheckResult({p: verdicts[p] for p in properties}, 0, horizon, False, "search",
                      elapsed_s=time.monotonic() - t0, stats={"runs": seed})
