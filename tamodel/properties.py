@@ -14,6 +14,7 @@ import math
 from collections.abc import Collection
 from dataclasses import dataclass
 from fractions import Fraction
+from weakref import WeakKeyDictionary
 
 from tamodel.model.compiled import CompiledNetwork, State
 from tamodel.model.expr import And, Const, Var
@@ -191,6 +192,18 @@ class PropertyChecker:
         if (s.v[ta[2]], s.v[ta[3]]) == (s.v[tb[2]], s.v[tb[3]]):
             return "crossing/merge (same target cell)"
         return "crossing/merge"
+
+
+_CHECKERS: WeakKeyDictionary[Model, PropertyChecker] = WeakKeyDictionary()
+
+
+def checker_of(model: Model) -> PropertyChecker:
+    """The model's property checker, compiled once (every run and replay of a command
+    shares it: at 50 robots the pair predicates alone take seconds to compile)."""
+    hit = _CHECKERS.get(model)
+    if hit is None:
+        hit = _CHECKERS[model] = PropertyChecker(model, model.compiled)
+    return hit
 
 
 def _const_index(v: Var) -> int:

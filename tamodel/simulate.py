@@ -17,7 +17,7 @@ from typing import Any, Protocol
 
 from tamodel.model.compiled import CompiledEdge, ModelError, Options, State
 from tamodel.model.model import Model, NoCycle
-from tamodel.properties import PropertyChecker, Violation
+from tamodel.properties import Violation, checker_of
 from tamodel.trace import Choice, Event, Step, Trace
 
 
@@ -110,7 +110,7 @@ class Interpreter:
     def __init__(self, model: Model) -> None:
         self.model = model
         self.cn = model.compiled
-        self.props = PropertyChecker(model, self.cn)
+        self.props = checker_of(model)
         self.ids = list(model.robot_ids)
         self.robot_of = {p.name: self.ids[dict(p.args)["i"]] for p in model.network.processes}
         self.ctl = [self.cn.proc_index[r.controller] for r in model.robots]

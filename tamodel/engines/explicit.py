@@ -24,7 +24,7 @@ from tamodel.engines.results import CheckResult, OutOfTime, PropertyVerdict, rep
 from tamodel.model.check import clock_ceiling
 from tamodel.model.compiled import Options, State
 from tamodel.model.model import Model, NoCycle
-from tamodel.properties import PropertyChecker, Violation
+from tamodel.properties import Violation, checker_of
 from tamodel.trace import Choice
 
 
@@ -58,7 +58,7 @@ class Explorer:
         self.unbounded = unbounded
         self.horizon = model.horizon if horizon is None else horizon
         self.cn = model.compiled
-        self.checker = PropertyChecker(model, self.cn)
+        self.checker = checker_of(model)
         self.progress = progress or (lambda _msg: None)
         cycle = next(p for p in model.properties if isinstance(p, NoCycle))
         self.timeless = {self.cn.clock_slot[name][0] for name in cycle.ignore_clocks}

@@ -28,7 +28,6 @@ from tamodel.model.expr import (
     Var,
     Walker,
     Window,
-    children,
     substitute,
     substitute_target,
 )
@@ -87,7 +86,6 @@ class CompiledEdge:
     update: Callable[..., None]
     select_names: tuple[str, ...]
     select_ranges: tuple[range, ...]
-    reads_clock: bool
 
 
 Options = list[tuple[CompiledEdge, tuple[int, ...]]]
@@ -186,8 +184,9 @@ class CompiledNetwork:
         """e as a function of (v, c, L, *selects), and of the delay `d` that follows when
         `delay` (a Window atom reads it; without it a window is read in the state alone)."""
         args = ", ".join(["v", "c", "L"] + ["s_" + s for s in sels] + (["d"] if delay else []))
-        body = self.source(e)
-        if not delay and _has_window(e):
+        writer = _PythonSource(self)
+        body = writer.walk(e)
+        if not delay and writer.reads_delay:
             body = f"(lambda d: {body})(0)"
         fn: Callable[..., int] = eval(f"lambda {args}: {body}", self.env)
         return fn
@@ -236,7 +235,6 @@ class CompiledNetwork:
             update=update,
             select_names=sels,
             select_ranges=tuple(range(s.lo, s.hi + 1) for s in edge.selects),
-            reads_clock=reads_clock(guard),
         )
 
     def _checker(self, proc: str, edge: Edge) -> Callable[[list[int], int], None]:
@@ -372,16 +370,6 @@ def clock_bounds(inv: Expr) -> list[tuple[Clock, Expr]]:
     raise ModelError(f"invariant must be a conjunction of clock <= expr, got {inv!r}")
 
 
-def _has_window(e: Expr) -> bool:
-    return isinstance(e, Window) or any(_has_window(x) for x in children(e))
-
-
-def reads_clock(e: Expr) -> bool:
-    if isinstance(e, Clock):
-        return True
-    return any(reads_clock(x) for x in children(e))
-
-
 class _PythonSource(Walker[str]):
     """An expression as Python source over the flat state of a CompiledNetwork.
 
@@ -391,6 +379,7 @@ class _PythonSource(Walker[str]):
 
     def __init__(self, cn: CompiledNetwork) -> None:
         self.cn = cn
+        self.reads_delay = False  # a Window atom was written: the source reads `d`
 
     def const(self, e: Const) -> str:
         return str(e.value)
@@ -429,6 +418,7 @@ class _PythonSource(Walker[str]):
         return f"({self.walk(e.then)} if {self.walk(e.cond)} else {self.walk(e.other)})"
 
     def window(self, e: Window) -> str:
+        self.reads_delay = True
         x = self.walk(e.clock)
         return f"(1 if {x} <= {self.walk(e.hi)} and {x} + d >= {self.walk(e.lo)} else 0)"
 
