@@ -20,7 +20,7 @@ defaults:
   tolerance: 2
 laser: {rate: 140, fov: 180, angle_increment: 2, max_range: 10.0, phase: any, phase_step: 1}
 timing: {jitter: 50}
-planner: {inflation: auto, combine_zigzag: true}
+planner: {algorithm: study, inflation: auto, combine_zigzag: true}  # the study's own planner (DESIGN §5)
 recovery: {backoff_steps: [1, 2, 3], max_replans: 2}
 robots:
   - {id: r1, start: {pixel: [15, 5]}, goal: {pixel: [48, 45]}, speed: 1.6}

@@ -12,8 +12,8 @@ from typing import Any
 
 from tamodel import discretization as disc
 from tamodel.errors import InputError
-from tamodel.gridmap import planning_blocked
-from tamodel.planning import plan_route
+from tamodel.gridmap import Cell
+from tamodel.planning import goal_in_obstacle_zone, initial_route
 from tamodel.scenario import Scenario
 from tamodel.scenario_loader import occupied_endpoints
 
@@ -51,20 +51,24 @@ def nyquist_warnings(sc: Scenario) -> list[str]:
     return out
 
 
-def check_endpoints(sc: Scenario) -> tuple[list[InputError], dict[str, list[tuple[int, int]]]]:
-    """Errors for blocked starts/goals and unreachable goals; the main routes otherwise."""
+def check_endpoints(
+    sc: Scenario, algorithm: str | None = None
+) -> tuple[list[InputError], dict[str, list[Cell]]]:
+    """Errors for blocked starts/goals and unreachable goals; the initial routes otherwise.
+
+    `algorithm` plans with another planner than the scenario's (`plan --compare`).
+    """
     errors = occupied_endpoints(sc)
     bad = {e.key.split(".")[0] for e in errors if e.key}
-    routes: dict[str, list[tuple[int, int]]] = {}
+    routes: dict[str, list[Cell]] = {}
     for k, r in enumerate(sc.robots):
         if f"robots[{k}]" in bad:
             continue
-        blocked = planning_blocked(sc.map, sc.inflation_m(r))
-        path = plan_route(blocked, r.start, r.goal, sc.planner.combine_zigzag)
+        path = initial_route(sc, r, algorithm)
         if path is None:
             gx, gy = r.goal
             why = ("the goal lies in the inflated zone around obstacles"
-                   if blocked[gy, gx] else "no path on the planning grid")
+                   if goal_in_obstacle_zone(sc, r, algorithm) else "no path on the planning grid")
             errors.append(InputError(sc.path, f"robots[{k}].goal",
                                      f"robot {r.id}: goal ({gx},{gy}) is unreachable from "
                                      f"({r.start[0]},{r.start[1]}): {why}"))
@@ -93,6 +97,7 @@ def check_scenario(sc: Scenario) -> CheckReport:
             "route_length": moves,
             "route_m": round(((moves or 0) - diagonals + diagonals * 2**0.5) * res, 3)
             if path else None,
+            "route": [list(c) for c in path] if path else None,
             "edge_ms": disc.edge_ms(res, r.speed),
             "diagonal_ms": disc.diagonal_ms(res, r.speed),
             "nyquist_ok": not disc.violates_nyquist(res, r.speed, sc.laser.rate),

@@ -191,9 +191,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
     errors, routes = check_endpoints(sc)
     if errors:
         raise errors[0]
-    plan_png(sc, routes, Path(args.png))
-    data = {"png": args.png, "robots": [{"id": rid, "route": [list(c) for c in cells]}
-                                        for rid, cells in routes.items()]}
+    compare = None
+    if args.compare:
+        errors, other = check_endpoints(sc, args.compare)
+        if errors:
+            raise errors[0]
+        compare = (args.compare, other)
+    plan_png(sc, routes, Path(args.png), compare)
+    data: dict[str, Any] = {
+        "png": args.png, "robots": [{"id": rid, "route": [list(c) for c in cells]}
+                                    for rid, cells in routes.items()]}
+    if compare is not None:
+        data["compare"] = {"algorithm": compare[0], "robots": [
+            {"id": rid, "route": [list(c) for c in cells]} for rid, cells in compare[1].items()]}
     emit(args, data, lambda: "\n".join(
         [f"{rid}: {len(cells) - 1} moves" for rid, cells in routes.items()]
         + [f"picture {args.png}"]))
@@ -307,6 +317,8 @@ def parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plan", help="draw the map, inflated cells and every robot's route")
     pl.add_argument("scenario")
     pl.add_argument("--png", required=True)
+    pl.add_argument("--compare", choices=("astar", "study"), default=None,
+                    help="draw this planner's routes in a second panel beside the scenario's")
     pl.add_argument("--json", action="store_true")
     pl.set_defaults(func=cmd_plan)
 

@@ -13,7 +13,9 @@ A* thousands of times on one grid, the module-level functions are conveniences.
 from __future__ import annotations
 
 import heapq
-from collections.abc import Iterable, Sequence
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -22,11 +24,10 @@ from tamodel.discretization import (
     HEADINGS,
     crossing_ms,
     heading_of,
-    is_diagonal,
     turn_ms,
-    turn_steps,
 )
-from tamodel.gridmap import Cell
+from tamodel.gridmap import Cell, inflate, planning_blocked
+from tamodel.scenario import RobotSpec, Scenario
 
 STRAIGHT_COST = 1000
 DIAGONAL_COST = 1414
@@ -182,87 +183,19 @@ class GridPlanner:
             return ok((b[0], a[1])) and ok((a[0], b[1]))
         return True
 
+    def corner_ok(self, a: Cell, corner: Cell, b: Cell, extra_blocked: frozenset[Cell]) -> bool:
+        """Whether the zig-zag rule may replace a -> corner -> b by one move a -> b.
+
+        A straight pair (a, corner, b in a line) has no corner to cut; an L corner
+        becomes a diagonal only when the diagonal cuts no blocked cell's corner.
+        """
+        return a[0] == b[0] or a[1] == b[1] or self.legal_step(a, b, extra_blocked)
+
     def merge_zigzag(
         self, path: Sequence[Cell], extra_blocked: frozenset[Cell] = frozenset()
     ) -> list[Cell]:
-        """Fewer heading changes, never a longer path, never a non-free cell.
-
-        (a) Two orthogonal steps at 90 degrees become their diagonal when it is legal
-        (strictly shorter). (b) A staircase alternating between two adjacent headings
-        (runs a, b, a, ...) is reordered into one run of each; the order that starts
-        with the staircase's own first heading is tried first, so the robot keeps the
-        heading it enters with. Staircases that cannot be reordered whole (a wall in the
-        way) are tried on their longest sub-staircases, leftmost first. Repeats until
-        nothing changes; every rewrite removes cells or runs, so it terminates.
-        """
-        cells = list(path)
-        while self._merge_corner(cells, extra_blocked) or self._merge_staircase(
-            cells, extra_blocked
-        ):
-            pass
-        return cells
-
-    def _merge_corner(self, cells: list[Cell], extra: frozenset[Cell]) -> bool:
-        changed = False
-        i = 0
-        while i + 2 < len(cells):
-            a, b, c = cells[i], cells[i + 1], cells[i + 2]
-            h1 = heading_of(b[0] - a[0], b[1] - a[1])
-            h2 = heading_of(c[0] - b[0], c[1] - b[1])
-            square = not is_diagonal(h1) and not is_diagonal(h2) and turn_steps(h1, h2) == 2
-            if square and self.legal_step(a, c, extra):
-                del cells[i + 1]
-                changed = True
-            else:
-                i += 1
-        return changed
-
-    def _merge_staircase(self, cells: list[Cell], extra: frozenset[Cell]) -> bool:
-        runs = _runs(path_headings(cells))
-        first = 0
-        while first < len(runs):
-            last = _stair_end(runs, first)
-            if last - first >= 2 and self._reorder_stretch(cells, runs, first, last, extra):
-                return True
-            first = max(last, first + 1)
-        return False
-
-    def _reorder_stretch(
-        self,
-        cells: list[Cell],
-        runs: list[tuple[int, int, int]],
-        first: int,
-        last: int,
-        extra: frozenset[Cell],
-    ) -> bool:
-        """Try windows of runs first..last, longest first; splice the first legal one."""
-        for size in range(last - first + 1, 2, -1):
-            for lo in range(first, last - size + 2):
-                hi = lo + size - 1
-                start_move, end_move = runs[lo][0], runs[hi][0] + runs[hi][2]
-                lead = runs[lo][1]
-                other = runs[lo + 1][1]
-                n_lead = sum(r[2] for r in runs[lo : hi + 1] if r[1] == lead)
-                n_other = sum(r[2] for r in runs[lo : hi + 1] if r[1] == other)
-                for order in ((lead, n_lead, other, n_other), (other, n_other, lead, n_lead)):
-                    steps = [order[0]] * order[1] + [order[2]] * order[3]
-                    new = self._walk(cells[start_move], steps, extra)
-                    if new is not None:
-                        cells[start_move + 1 : end_move + 1] = new
-                        return True
-        return False
-
-    def _walk(self, origin: Cell, steps: list[int], extra: frozenset[Cell]) -> list[Cell] | None:
-        out: list[Cell] = []
-        here = origin
-        for h in steps:
-            dx, dy = HEADINGS[h]
-            nxt = (here[0] + dx, here[1] + dy)
-            if not self.legal_step(here, nxt, extra):
-                return None
-            out.append(nxt)
-            here = nxt
-        return out
+        """The study's zig-zag rule (DESIGN §5), never cutting a blocked cell's corner."""
+        return zigzag(path, lambda a, c, b: self.corner_ok(a, c, b, extra_blocked))
 
     def plan_route(
         self,
@@ -270,34 +203,336 @@ class GridPlanner:
         goal: Cell,
         combine_zigzag: bool,
         extra_blocked: frozenset[Cell] = frozenset(),
+        pre_blocked: frozenset[Cell] = frozenset(),
     ) -> list[Cell] | None:
-        """A* then, if asked, zig-zag merging under the same blocked cells."""
-        path = self.astar(start, goal, extra_blocked)
+        """A* then, if asked, the zig-zag rule under the same blocked cells.
+
+        `pre_blocked` exists for the study planner's interface (cells blocked before
+        its own-neighbourhood step); here it is simply more blocked cells.
+        """
+        blocked = extra_blocked | pre_blocked if pre_blocked else extra_blocked
+        path = self.astar(start, goal, blocked)
         if path is None or not combine_zigzag:
             return path
-        return self.merge_zigzag(path, extra_blocked)
+        return self.merge_zigzag(path, blocked)
 
 
-def _runs(headings: Sequence[int]) -> list[tuple[int, int, int]]:
-    """Runs of equal headings as (index of first move, heading, length)."""
-    runs: list[tuple[int, int, int]] = []
-    for i, h in enumerate(headings):
-        if runs and runs[-1][1] == h:
-            runs[-1] = (runs[-1][0], h, runs[-1][2] + 1)
-        else:
-            runs.append((i, h, 1))
-    return runs
+def adjacent4(a: Cell, b: Cell) -> bool:
+    """One straight unit move apart."""
+    return abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
 
 
-def _stair_end(runs: list[tuple[int, int, int]], first: int) -> int:
-    """Last run of the stretch from `first` that alternates between two adjacent headings."""
-    if first + 1 >= len(runs) or turn_steps(runs[first][1], runs[first + 1][1]) != 1:
-        return first
-    pair = {runs[first][1], runs[first + 1][1]}
-    last = first + 1
-    while last + 1 < len(runs) and runs[last + 1][1] in pair:
-        last += 1
-    return last
+def zigzag_skips(
+    path: Sequence[Cell], may_skip: Callable[[Cell, Cell, Cell], bool] | None = None
+) -> list[bool]:
+    """Which points of a path the study's zig-zag rule skips (DESIGN §5).
+
+    Points are p1 = start ... pn = goal; for i = 3 ... n-1 (1-based), p_i is skipped
+    when p_(i-1) was not skipped and p_i is 4-adjacent to both p_(i-1) and p_(i+1),
+    and `may_skip(p_(i-1), p_i, p_(i+1))` allows it (the A* planner's corner check;
+    None = the study, which checks nothing). Indices here are 0-based, so the loop
+    runs over 2 .. n-2.
+    """
+    skipped = [False] * len(path)
+    for i in range(2, len(path) - 1):
+        prev, here, nxt = path[i - 1], path[i], path[i + 1]
+        if skipped[i - 1] or not (adjacent4(prev, here) and adjacent4(here, nxt)):
+            continue
+        if may_skip is None or may_skip(prev, here, nxt):
+            skipped[i] = True
+    return skipped
+
+
+def zigzag(
+    path: Sequence[Cell], may_skip: Callable[[Cell, Cell, Cell], bool] | None = None
+) -> list[Cell]:
+    """The route the zig-zag rule leaves, as unit moves.
+
+    After the skips the polyline's segments are a unit move, a diagonal (a skipped L
+    corner) or two straight moves (a skipped point on a straight run); as unit moves
+    the first two are themselves and the last passes the skipped point again, so the
+    route is the path without its skipped L corners.
+    """
+    skipped = zigzag_skips(path, may_skip)
+    corners = {i for i, s in enumerate(skipped) if s and _diagonal(path[i - 1], path[i + 1])}
+    return [c for i, c in enumerate(path) if i not in corners]
+
+
+def _diagonal(a: Cell, b: Cell) -> bool:
+    return a[0] != b[0] and a[1] != b[1]
+
+
+# ---------------------------------------------------------------------------
+# the study's planner (planner.algorithm: study)
+
+STUDY_SQRT2 = 1.4142
+"""The study's constant for the diagonal step and the octile heuristic."""
+
+# The study's neighbour order in image coordinates (d_row, d_col); (+1, -1) is missing
+# on purpose: the study never expands it (DESIGN §5, rule 2).
+STUDY_NEIGHBOURS: tuple[tuple[int, int], ...] = (
+    (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1),
+)
+
+
+def study_round(x: float) -> int:
+    """The study's rounding rho(x) = trunc(x) + sign(x) for x != 0, rho(0) = 0.
+
+    It rounds every non-integer away from zero like ceil does for positives, but an
+    exact integer goes one further: rho(0.47) = 1, rho(1.0) = 2.
+    """
+    if x == 0:
+        return 0
+    return math.trunc(x) + (1 if x > 0 else -1)
+
+
+def study_rounds(inflation_m: float, res: float) -> int:
+    """Expansion rounds of the obstacle grid: max(1, rho(inflation / res)).
+
+    With `inflation: auto` the inflation is safe_margin + width/2, which is DESIGN's
+    formula; an explicit inflation takes its place.
+    """
+    return max(1, study_round(inflation_m / res))
+
+
+def study_start_blocks(
+    others: Iterable[Cell], width: int, height: int, border_cells: int
+) -> frozenset[Cell]:
+    """Cells the study blocks for the other robots when it plans an initial route.
+
+    Each other robot's start cell, and for one within `border_cells` cells of a map
+    border (0 < cells between it and the border <= border_cells) the cells between it
+    and that border in its row or column, so nobody plans through a gap a robot fills.
+    """
+    out: set[Cell] = set()
+    for x, y in others:
+        out.add((x, y))
+        if 0 < x <= border_cells:
+            out.update((i, y) for i in range(x))
+        if 0 < width - 1 - x <= border_cells:
+            out.update((i, y) for i in range(x + 1, width))
+        if 0 < y <= border_cells:
+            out.update((x, j) for j in range(y))
+        if 0 < height - 1 - y <= border_cells:
+            out.update((x, j) for j in range(y + 1, height))
+    return frozenset(out)
+
+
+class StudyPlanner:
+    """The study's A* (DESIGN §5 rules 1-3), on one map and one expansion depth.
+
+    Cells are (x, y) at the interface like everywhere in tamodel; the search runs in
+    the study's image coordinates (row, col), row = H-1-y, so its neighbour order is
+    the study's literally. Everything that decides a route is the study's, including
+    what looks like a flaw: one neighbour is never expanded, a reached cell keeps its
+    first parent even when a cheaper one shows up later (so routes need not be
+    optimal), diagonals need no free corner, and costs are floats with 1.4142.
+
+    The open list is "insertion order, first node with the strictly smallest f"; since
+    a node's f never changes once it is inserted, that node is the minimum of
+    (f, insertion number), which a heap gives without scanning the list.
+    """
+
+    def __init__(self, map_blocked: BoolGrid, rounds: int) -> None:
+        grid = np.asarray(map_blocked, dtype=bool)
+        if grid.ndim != 2:
+            raise ValueError(f"planning grid must be 2-D, got shape {grid.shape}")
+        if rounds < 0:
+            raise ValueError(f"expansion rounds must be >= 0, got {rounds}")
+        self.height, self.width = (int(n) for n in grid.shape)
+        self.rounds = rounds
+        self._map_free = bytearray((~grid).astype(np.uint8).ravel().tobytes())
+        # each 8-neighbour expansion reads only the cells blocked before it: `rounds`
+        # of them are the Chebyshev dilation by `rounds` cells
+        expanded = inflate(grid, rounds)
+        self.blocked = expanded
+        self._free = bytearray((~expanded).astype(np.uint8).ravel().tobytes())
+
+    def in_bounds(self, cell: Cell) -> bool:
+        return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
+
+    def is_free(self, cell: Cell) -> bool:
+        """Free after the obstacle expansion (rule 1, before any robot's cells)."""
+        return self.in_bounds(cell) and bool(self._free[cell[1] * self.width + cell[0]])
+
+    def map_free(self, cell: Cell) -> bool:
+        """Free on the map itself (no expansion)."""
+        return self.in_bounds(cell) and bool(self._map_free[cell[1] * self.width + cell[0]])
+
+    def relevant(self, cells: Iterable[Cell]) -> frozenset[Cell]:
+        """The cells of a set that can change a plan: inside the map and free on it.
+
+        Wider than the expanded grid's free cells because the planning robot's own
+        neighbours are unblocked where the map is free (rule 1).
+        """
+        return frozenset(c for c in cells if self.map_free(c))
+
+    def blocked_cells(self, start: Cell, pre_blocked: frozenset[Cell] = frozenset()) -> bytearray:
+        """Rule 1 for a robot at `start`: 1 = blocked, indexed y*W + x.
+
+        The expanded map plus `pre_blocked` (the other robots' cells of an initial
+        plan), then the 8 neighbours of `start` unblocked where the map is free.
+        """
+        w = self.width
+        blocked = bytearray(1 - f for f in self._free)
+        for c in pre_blocked:
+            if self.in_bounds(c):
+                blocked[c[1] * w + c[0]] = 1
+        sx, sy = start
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                n = (sx + dx, sy + dy)
+                if (dx or dy) and self.map_free(n):
+                    blocked[n[1] * w + n[0]] = 0
+        return blocked
+
+    def search(
+        self,
+        start: Cell,
+        goal: Cell,
+        extra_blocked: frozenset[Cell] = frozenset(),
+        pre_blocked: frozenset[Cell] = frozenset(),
+    ) -> list[Cell] | None:
+        """Rule 2: the study's A* from start to goal, or None when the goal is never reached.
+
+        `extra_blocked` (a replan's lane cells) stays blocked even next to the robot:
+        tamodel's lane-blocking rule marks every lane cell occupied.
+        """
+        if not self.in_bounds(start):
+            raise ValueError(f"start {start} is outside the {self.width}x{self.height} grid")
+        if start == goal:
+            return [start]
+        if not self.in_bounds(goal):
+            return None
+        w, h = self.width, self.height
+        blocked = self.blocked_cells(start, pre_blocked)
+        for c in extra_blocked:
+            if self.in_bounds(c):
+                blocked[c[1] * w + c[0]] = 1
+        d2 = STUDY_SQRT2 - 1
+        grow, gcol = h - 1 - goal[1], goal[0]
+
+        def heuristic(row: int, col: int) -> float:
+            dr, dc = abs(row - grow), abs(col - gcol)
+            return d2 * min(dr, dc) + max(dr, dc)
+
+        # nodes by image index row*W + col
+        srow, scol = h - 1 - start[1], start[0]
+        src = srow * w + scol
+        dst = grow * w + gcol
+        g: dict[int, float] = {src: 0.0}
+        parent: dict[int, int] = {src: -1}
+        heap: list[tuple[float, int, int]] = [(0.0 + heuristic(srow, scol), 0, src)]
+        inserted = 0
+        while heap:
+            _, _, u = heapq.heappop(heap)
+            if u == dst:
+                return self._unwind(parent, dst)
+            row, col = divmod(u, w)
+            gu = g[u]
+            for drow, dcol in STUDY_NEIGHBOURS:
+                nr, nc = row + drow, col + dcol
+                if not (0 <= nr < h and 0 <= nc < w):
+                    continue
+                v = nr * w + nc
+                if v in g or blocked[(h - 1 - nr) * w + nc]:
+                    continue
+                gv = gu + (STUDY_SQRT2 if drow and dcol else 1.0)
+                g[v] = gv
+                parent[v] = u
+                inserted += 1
+                heapq.heappush(heap, (gv + heuristic(nr, nc), inserted, v))
+        return None
+
+    def _unwind(self, parent: dict[int, int], dst: int) -> list[Cell]:
+        path: list[Cell] = []
+        node = dst
+        while node != -1:
+            row, col = divmod(node, self.width)
+            path.append((col, self.height - 1 - row))
+            node = parent[node]
+        path.reverse()
+        return path
+
+    def plan_route(
+        self,
+        start: Cell,
+        goal: Cell,
+        combine_zigzag: bool,
+        extra_blocked: frozenset[Cell] = frozenset(),
+        pre_blocked: frozenset[Cell] = frozenset(),
+    ) -> list[Cell] | None:
+        """Rules 1-3: the search, then the zig-zag rule with no corner check."""
+        path = self.search(start, goal, extra_blocked, pre_blocked)
+        if path is None or not combine_zigzag:
+            return path
+        return zigzag(path)
+
+
+RoutePlanner = GridPlanner | StudyPlanner
+
+
+@dataclass(frozen=True, eq=False)
+class StudySetup:
+    """What the study planner needs beyond a robot's start and goal (DESIGN §5 rule 1)."""
+
+    map_blocked: BoolGrid  # [y, x], True = not free on the map (before any expansion)
+    rounds: int  # obstacle expansion rounds
+    initial_blocked: frozenset[Cell]  # other robots' start cells (+ border gaps), initial plan only
+
+
+def study_setup(sc: Scenario, robot: RobotSpec) -> StudySetup | None:
+    """The study planner's inputs for one robot, or None when the scenario plans with A*."""
+    if sc.planner.algorithm != "study":
+        return None
+    return _study_setup(sc, robot)
+
+
+def _study_setup(sc: Scenario, robot: RobotSpec) -> StudySetup:
+    m = sc.map
+    # a gap next to a border is closed when a robot (width + both margins) cannot pass it
+    border = study_round((robot.width + 2 * robot.safe_margin) / m.resolution)
+    others = [q.start for q in sc.robots if q is not robot]
+    return StudySetup(
+        map_blocked=~m.free_mask(),
+        rounds=study_rounds(sc.inflation_m(robot), m.resolution),
+        initial_blocked=study_start_blocks(others, m.width, m.height, border),
+    )
+
+
+def make_planner(blocked: BoolGrid, study: StudySetup | None) -> RoutePlanner:
+    """The planner one robot uses: A* on its inflated grid, or the study's on the map."""
+    if study is None:
+        return GridPlanner(blocked)
+    return StudyPlanner(study.map_blocked, study.rounds)
+
+
+def initial_route(
+    sc: Scenario, robot: RobotSpec, algorithm: str | None = None
+) -> list[Cell] | None:
+    """A robot's initial route with the scenario's planner (or `algorithm` instead).
+
+    The same planner call the route tree makes for route 0 (tests hold them equal), so
+    `tamodel check` and `tamodel plan` show the route the model drives.
+    """
+    algorithm = algorithm or sc.planner.algorithm
+    if algorithm == "study":
+        setup = _study_setup(sc, robot)
+        return StudyPlanner(setup.map_blocked, setup.rounds).plan_route(
+            robot.start, robot.goal, sc.planner.combine_zigzag, pre_blocked=setup.initial_blocked
+        )
+    return GridPlanner(planning_blocked(sc.map, sc.inflation_m(robot))).plan_route(
+        robot.start, robot.goal, sc.planner.combine_zigzag
+    )
+
+
+def goal_in_obstacle_zone(sc: Scenario, robot: RobotSpec, algorithm: str | None = None) -> bool:
+    """Whether a robot's goal is blocked on its planner's grid (inflated or expanded)."""
+    gx, gy = robot.goal
+    if (algorithm or sc.planner.algorithm) == "study":
+        setup = _study_setup(sc, robot)
+        return bool(StudyPlanner(setup.map_blocked, setup.rounds).blocked[gy, gx])
+    return bool(planning_blocked(sc.map, sc.inflation_m(robot))[gy, gx])
 
 
 def astar(

@@ -17,7 +17,14 @@ from fractions import Fraction
 
 from tamodel.model.compiled import CompiledNetwork, State
 from tamodel.model.expr import And
-from tamodel.system import RobotSystem, controller_in, in_free_space_expr, position_exprs
+from tamodel.system import (
+    MOVER,
+    RobotSystem,
+    controller_in,
+    in_free_space_expr,
+    position_exprs,
+    process_name,
+)
 
 Point = tuple[Fraction, Fraction]
 
@@ -32,6 +39,8 @@ class Violation:
     cells: tuple[tuple[int, int], ...] = ()
     distance_m: float | None = None
     exact_time_ms: float | None = None
+    closest_m: float | None = None  # nearest approach of the two moves involved
+    closest_time_ms: float | None = None
 
     def to_json(self) -> dict[str, object]:
         out: dict[str, object] = {
@@ -48,7 +57,50 @@ class Violation:
             out["distance_m"] = round(self.distance_m, 4)
         if self.exact_time_ms is not None:
             out["exact_time_ms"] = round(self.exact_time_ms, 3)
+        if self.closest_m is not None:
+            out["closest_m"] = round(self.closest_m, 4)
+        if self.closest_time_ms is not None:
+            out["closest_time_ms"] = round(self.closest_time_ms, 3)
         return out
+
+
+Motion = tuple[Point, Point, Fraction]
+"""A robot from some instant on: (position, velocity per ms, ms it keeps that velocity).
+
+After the given time it stands where it got to: a crossing ends at its target cell.
+"""
+
+
+def motions_closest_approach(a: Motion, b: Motion) -> tuple[Fraction, Fraction]:
+    """(time from now, squared distance) of the nearest approach of two motions, exactly.
+
+    The relative position is piecewise linear: both moving until the first motion
+    ends, one moving until the second ends, then constant. Each piece is a segment,
+    whose point nearest the origin `closest_approach` finds in rationals; the earliest
+    of the nearest wins a tie. This is what a collision report calls the closest
+    approach of the two moves: the contact is where the distance first drops below
+    the limit, the closest approach where it bottoms out if both moves are driven
+    to their ends.
+    """
+    (pa, va, ta), (pb, vb, tb) = a, b
+    if ta < 0 or tb < 0:
+        raise ValueError("a motion cannot last a negative time")
+    r = (pa[0] - pb[0], pa[1] - pb[1])
+    best_t, best_d2 = Fraction(0), r[0] * r[0] + r[1] * r[1]
+    now = Fraction(0)
+    for end in sorted({ta, tb}):
+        span = end - now
+        if span <= 0:
+            continue
+        wa = va if now < ta else (Fraction(0), Fraction(0))
+        wb = vb if now < tb else (Fraction(0), Fraction(0))
+        w = ((wa[0] - wb[0]) * span, (wa[1] - wb[1]) * span)
+        r_end = (r[0] + w[0], r[1] + w[1])
+        u, d2 = closest_approach(r, r_end)
+        if d2 < best_d2:
+            best_t, best_d2 = now + u * span, d2
+        r, now = r_end, end
+    return best_t, best_d2
 
 
 def closest_approach(r0: Point, r1: Point) -> tuple[Fraction, Fraction]:
@@ -137,17 +189,37 @@ class PropertyChecker:
             return None
         u, a, b, dist2 = found
         t_exact = s.time + u * delay
+        # before the contact the pair is farther than the limit, so the two moves'
+        # nearest approach from s on is their nearest approach at all
+        t_near, near2 = motions_closest_approach(self.motion(s, a), self.motion(s, b))
+        near_m = float(near2) ** 0.5 * self.res
         return Violation(
             "no_collision",
             int(t_exact),
             (self.ids[a], self.ids[b]),
             f"{self.ids[a]} and {self.ids[b]} come {float(dist2) ** 0.5 * self.res:.3f} m apart "
-            f"(limit {float(d2s[a][b]) ** 0.5 * self.res:.3f} m)",
+            f"(limit {float(d2s[a][b]) ** 0.5 * self.res:.3f} m); first contact at "
+            f"{float(t_exact):.1f} ms, closest approach of the two moves {near_m:.3f} m "
+            f"at {float(s.time + t_near):.1f} ms",
             kind=self.collision_kind(s, end, a, b),
             cells=(self._cell(s, a), self._cell(s, b)),
             distance_m=float(dist2) ** 0.5 * self.res,
             exact_time_ms=float(t_exact),
+            closest_m=near_m,
+            closest_time_ms=float(s.time + t_near),
         )
+
+    def motion(self, s: State, k: int) -> Motion:
+        """Robot k's current move from state s on: crossing to its target, else standing."""
+        cn, here = self.cn, self.position(s, k)
+        mover = cn.location(s, process_name(MOVER, self.ids[k]))
+        if mover not in ("Crossing", "Crossing2"):
+            return here, (Fraction(0), Fraction(0)), Fraction(0)
+        tc = cn.read(s, "tcross", k)
+        left = Fraction(tc - cn.clock(s, "mc", k))
+        dx = cn.read(s, "tx", k) - cn.read(s, "fx", k)
+        dy = cn.read(s, "ty", k) - cn.read(s, "fy", k)
+        return here, (Fraction(dx, tc), Fraction(dy, tc)), max(left, Fraction(0))
 
     def collision_kind(self, s: State, end: State, a: int, b: int) -> str:
         """head-on, rear-end, side, crossing/merge, or with a stationary robot."""

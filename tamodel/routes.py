@@ -26,7 +26,7 @@ import numpy.typing as npt
 from tamodel.discretization import heading_of
 from tamodel.errors import InputError
 from tamodel.gridmap import Cell
-from tamodel.planning import GridPlanner
+from tamodel.planning import RoutePlanner, StudySetup, make_planner
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,7 @@ class RobotGeometry:
     blocked: npt.NDArray[np.bool_]  # planning grid of this robot, [y, x], True = blocked
     lanes: tuple[tuple[Cell, ...], ...]  # lane offsets per heading 0..7
     combine_zigzag: bool
+    study: StudySetup | None = None  # None: A* on `blocked`; else the study's planner
 
 
 def lane_cells(cells: Sequence[Cell], p: int, lanes: Sequence[Sequence[Cell]]) -> tuple[Cell, ...]:
@@ -77,7 +78,7 @@ class _Builder:
     """Mutable state of one robot's tree while the fixpoint runs."""
 
     geometry: RobotGeometry
-    planner: GridPlanner
+    planner: RoutePlanner
     cells: list[tuple[Cell, ...]] = field(default_factory=list)
     depth: list[int] = field(default_factory=list)
     by_cells: dict[tuple[Cell, ...], int] = field(default_factory=dict)
@@ -98,13 +99,17 @@ class _Forest:
         max_replans: int,
         limit: int,
     ) -> None:
-        planners: dict[tuple[tuple[int, ...], bytes], GridPlanner] = {}
+        planners: dict[tuple[object, ...], RoutePlanner] = {}
         self.builders = []
         for robot in robots:
-            grid = np.ascontiguousarray(robot.blocked, dtype=bool)
-            key = (grid.shape, grid.tobytes())  # robots of one size share a planning grid
+            study = robot.study
+            grid = np.ascontiguousarray(
+                robot.blocked if study is None else study.map_blocked, dtype=bool
+            )
+            # robots of one size share a planner (the study's: one map and expansion)
+            key = (grid.shape, grid.tobytes(), None if study is None else study.rounds)
             if key not in planners:
-                planners[key] = GridPlanner(grid)
+                planners[key] = make_planner(grid, study)
             self.builders.append(_Builder(robot, planners[key]))
         self.max_back = max(backoff_steps, default=0)
         self.max_replans = max_replans
@@ -119,7 +124,9 @@ class _Forest:
     def run(self) -> None:
         for i, builder in enumerate(self.builders):
             g = builder.geometry
-            main = builder.planner.plan_route(g.start, g.goal, g.combine_zigzag)
+            # only the initial plan sees the other robots' cells (the study's rule 1)
+            pre = frozenset() if g.study is None else g.study.initial_blocked
+            main = builder.planner.plan_route(g.start, g.goal, g.combine_zigzag, pre_blocked=pre)
             if main is None:
                 raise InputError(
                     None,

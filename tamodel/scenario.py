@@ -53,6 +53,7 @@ class Timing:
 class Planner:
     inflation: float | None = None  # metres; None = auto (width/2 + safe_margin)
     combine_zigzag: bool = True
+    algorithm: str = "astar"  # "astar" (optimal 8-connected) or "study" (DESIGN §5)
 
 
 @dataclass(frozen=True)

@@ -287,7 +287,23 @@ def _inflation(ctx: _Ctx, raw: object, key: str) -> object:
     return float(raw)  # type: ignore[arg-type]
 
 
-_PLANNER_FIELDS: dict[str, Parser] = {"inflation": _inflation, "combine_zigzag": _boolean}
+PLANNER_ALGORITHMS = ("astar", "study")
+
+
+def _algorithm(ctx: _Ctx, raw: object, key: str) -> object:
+    """`astar` (optimal A*) or `study` (the study's own planner); a typo gets a hint."""
+    if isinstance(raw, str) and raw in PLANNER_ALGORITHMS:
+        return raw
+    hint = _did_you_mean(raw, PLANNER_ALGORITHMS) if isinstance(raw, str) else None
+    raise ctx.error(key, "unknown planner", expected="one of " + ", ".join(PLANNER_ALGORITHMS),
+                    found=raw, hint=hint)
+
+
+_PLANNER_FIELDS: dict[str, Parser] = {
+    "inflation": _inflation,
+    "combine_zigzag": _boolean,
+    "algorithm": _algorithm,
+}
 
 
 def _backoff(ctx: _Ctx, raw: object, key: str) -> object:

@@ -53,7 +53,7 @@ from tamodel.model.network import (
     Select,
     Template,
 )
-from tamodel.planning import route_time_ms
+from tamodel.planning import route_time_ms, study_setup
 from tamodel.routes import RobotGeometry, RouteTree, build_route_trees
 from tamodel.scenario import RobotSpec, Scenario
 
@@ -179,6 +179,7 @@ def build_system(sc: Scenario) -> RobotSystem:
             blocked=planning_blocked(sc.map, sc.inflation_m(r)),
             lanes=disc.all_lane_offsets(res, r.length, r.width, r.safe_margin, r.stop_zone),
             combine_zigzag=sc.planner.combine_zigzag,
+            study=study_setup(sc, r),
         )
         for r in robots
     ]

@@ -145,12 +145,15 @@ def test_thesis_cases_as_given_hold_in_both_engines(name: str) -> None:
     assert e.covered and z.covered
 
 
-@pytest.mark.parametrize("name", ["thesis-nonworking-noisy", "thesis-working-noisy"])
-def test_thesis_noisy_cases_collide_and_the_collision_replays(name: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("name", "pair"), [("thesis-nonworking-noisy", {"r1", "r3"}),
+                                            ("thesis-working-noisy", {"r4", "r5"})])
+def test_thesis_noisy_cases_collide_and_the_collision_replays(
+    name: str, pair: set[str], tmp_path: Path
+) -> None:
     sys_ = system(name)
     r = check(sys_, ["no_collision"], "auto", timeout=30)
     v = r.properties["no_collision"]
-    assert v.verdict == "violated" and set(v.robots) == {"r3", "r4"}
+    assert v.verdict == "violated" and set(v.robots) == pair
     assert_replays(sys_, r, tmp_path)
 
 
@@ -188,5 +191,5 @@ def test_bmc_json_reports_every_robot_even_when_everything_holds(tmp_path: Path)
         "no_collision": "holds", "in_free_space": "holds", "all_reach": "holds",
         "no_stuck": "holds"}
     assert [(r["id"], r["final_mode"], r["arrival_ms"]) for r in data["robots"]] == [
-        ("r1", "DONE", 9370), ("r2", "DONE", 14892), ("r3", "DONE", 16667),
-        ("r4", "DONE", 15969), ("r5", "DONE", 13118)]
+        ("r1", "DONE", 9120), ("r2", "DONE", 14929), ("r3", "DONE", 16782),
+        ("r4", "DONE", 19945), ("r5", "DONE", 12503)]

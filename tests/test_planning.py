@@ -126,74 +126,44 @@ def test_astar_is_optimal_and_deterministic_on_random_grids() -> None:
         assert GridPlanner(g).astar(start, goal) == path
 
 
-def test_merge_square_corner() -> None:
+def test_zigzag_skips_a_corner_only_when_no_blocked_corner_is_cut() -> None:
+    # E, E, N: p3 = (2,0) is an L corner -> the diagonal (1,0) -> (2,1)
     g = grid(3, 3)
-    assert merge_zigzag([(0, 0), (1, 0), (1, 1)], g) == [(0, 0), (1, 1)]
-    assert merge_zigzag([(0, 0), (0, 1), (1, 1), (1, 2), (2, 2)], g) == [(0, 0), (1, 1), (2, 2)]
-    # the diagonal would cut the blocked corner (0,1): keep the square corner
-    g = grid(3, 3, blocked=((0, 1),))
+    assert merge_zigzag([(0, 0), (1, 0), (2, 0), (2, 1)], g) == [(0, 0), (1, 0), (2, 1)]
+    # the diagonal would cut the blocked corner (1,1): the corner stays
+    g = grid(3, 3, blocked=((1, 1),))
+    assert merge_zigzag([(0, 0), (1, 0), (2, 0), (2, 1)], g) == [(0, 0), (1, 0), (2, 0), (2, 1)]
+    # ... and an extra blocked cell counts like a wall
+    g = grid(3, 3)
+    assert merge_zigzag([(0, 0), (1, 0), (2, 0), (2, 1)], g, frozenset({(1, 1)})) == [
+        (0, 0), (1, 0), (2, 0), (2, 1)]
+    # p2 is never skipped (the rule starts at p3)
     assert merge_zigzag([(0, 0), (1, 0), (1, 1)], g) == [(0, 0), (1, 0), (1, 1)]
-    # a straight-through pair is not a corner
-    assert merge_zigzag([(0, 0), (1, 0), (2, 0)], g) == [(0, 0), (1, 0), (2, 0)]
 
 
-def test_merge_staircase_keeps_first_heading() -> None:
-    g = grid(5, 3)
-    stairs = [(0, 0), (1, 0), (2, 1), (3, 1), (4, 2)]  # E, NE, E, NE
-    merged = merge_zigzag(stairs, g)
-    assert merged == [(0, 0), (1, 0), (2, 0), (3, 1), (4, 2)]  # E, E, NE, NE
-    assert path_cost(merged) == path_cost(stairs)
+def test_zigzag_never_two_in_a_row() -> None:
+    # staircase E, N, E, N, E: p3 and p5 are skipped, p4 not (p3 was)
+    g = grid(4, 3)
+    stairs = [(0, 0), (1, 0), (1, 1), (2, 1), (2, 2), (3, 2)]
+    assert merge_zigzag(stairs, g) == [(0, 0), (1, 0), (2, 1), (3, 2)]
+    # a straight run uses up a skip: E, E, E, N keeps its square corner at (3,0)
+    assert merge_zigzag([(0, 0), (1, 0), (2, 0), (3, 0), (3, 1)], g) == [
+        (0, 0), (1, 0), (2, 0), (3, 0), (3, 1)]
 
 
-def test_merge_staircase_other_order_when_first_is_blocked() -> None:
-    g = grid(5, 3, blocked=((2, 0),))
-    stairs = [(0, 0), (1, 0), (2, 1), (3, 1), (4, 2)]
-    assert merge_zigzag(stairs, g) == [(0, 0), (1, 1), (2, 2), (3, 2), (4, 2)]  # NE, NE, E, E
-
-
-def test_merge_staircase_partial_when_whole_is_blocked() -> None:
-    # neither whole reorder fits; the leftmost 3-run window E,NE,E becomes NE,E,E
-    g = grid(5, 3, blocked=((2, 0), (2, 2)))
-    stairs = [(0, 0), (1, 0), (2, 1), (3, 1), (4, 2)]
-    merged = merge_zigzag(stairs, g)
-    assert merged == [(0, 0), (1, 1), (2, 1), (3, 1), (4, 2)]  # NE, E, E, NE
-    assert_legal(merged, g)
-
-
-def test_merge_leaves_a_tight_staircase_alone() -> None:
-    # free: the staircase E,NE,E,NE and exactly the corner cells its diagonals need
-    cells = [(0, 0), (1, 0), (2, 1), (3, 1), (4, 2)]
-    g = np.ones((3, 5), dtype=bool)
-    for x, y in cells + [(2, 0), (1, 1), (4, 1), (3, 2)]:
-        g[y, x] = False
-    # E,E,NE,NE: (2,0)->(3,1) cuts (3,0); NE,NE,E,E: (2,2) blocked; every 3-run window
-    # also needs (3,0), (0,1) or (2,2): nothing fits
-    assert merge_zigzag(cells, g) == cells
-
-
-def test_merge_respects_extra_blocked() -> None:
-    g = grid(5, 3)
-    stairs = [(0, 0), (1, 0), (2, 1), (3, 1), (4, 2)]
-    assert merge_zigzag(stairs, g, frozenset({(2, 0)})) == [
-        (0, 0), (1, 1), (2, 2), (3, 2), (4, 2),
-    ]
-
-
-def test_merge_three_headings() -> None:
-    # N, NE, N, NE, E, NE, E: the N/NE staircase first, then the NE/E one
-    g = grid(8, 8)
-    path = [(0, 0)]
-    for dx, dy in ((0, 1), (1, 1), (0, 1), (1, 1), (1, 0), (1, 1), (1, 0)):
-        path.append((path[-1][0] + dx, path[-1][1] + dy))
-    merged = merge_zigzag(path, g)
-    assert path_cost(merged) == path_cost(path) and merged[-1] == path[-1]
-    assert path_headings(merged) == [2, 2, 1, 1, 1, 0, 0]
-    assert_legal(merged, g)
+def test_zigzag_refused_corner_frees_the_next() -> None:
+    # E, N, E, N with (2,0) blocked: p3 = (1,1) is not skipped (the diagonal
+    # (1,0) -> (2,1) would cut the corner of (2,0)), so p4 = (2,1) may be: (1,1) -> (2,2)
+    g = grid(3, 3, blocked=((2, 0),))
+    path = [(0, 0), (1, 0), (1, 1), (2, 1), (2, 2)]
+    assert merge_zigzag(path, g) == [(0, 0), (1, 0), (1, 1), (2, 2)]
+    assert_legal(merge_zigzag(path, g), g)
 
 
 def test_plan_route_combines_only_when_asked() -> None:
-    # obstacle forcing a staircase-shaped A* answer is not needed: merging A*'s own output
-    # must keep it legal and optimal on random grids
+    # on A*'s own output the zig-zag rule changes nothing: an L corner whose diagonal
+    # cuts no blocked corner would make the path longer than the diagonal, so an
+    # optimal path has none; the merged route must stay legal and optimal
     rng = random.Random(3)
     for _ in range(40):
         g = np.array([[rng.random() < 0.2 for _ in range(12)] for _ in range(12)])
@@ -209,6 +179,7 @@ def test_plan_route_combines_only_when_asked() -> None:
         assert_legal(merged, g)
         assert path_cost(merged) == path_cost(raw)
         assert turns(merged) <= turns(raw)
+        assert merged == raw
 
 
 def test_route_time() -> None:

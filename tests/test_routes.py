@@ -226,7 +226,8 @@ def test_thesis_main_routes() -> None:
     trees = build_route_trees(robots, [1, 2, 3], max_replans=0, limit=100)
     lengths = {k: len(t.routes[0].cells) for k, t in trees.items()}
     assert lengths == {"r1": 42, "r2": 35, "r3": 44, "r4": 44, "r5": 44}
-    assert trees["r1"].routes[0].cells[:3] == ((5, 34), (5, 33), (6, 32))
+    # A*'s own route: the zig-zag rule leaves an optimal path alone (DESIGN §5)
+    assert trees["r1"].routes[0].cells[:3] == ((5, 34), (6, 33), (7, 32))
 
 
 @pytest.mark.parametrize("max_replans", [1, 2])

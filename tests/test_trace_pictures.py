@@ -1,5 +1,5 @@
 """Pictures of real runs: the thesis working case (seed 0, every robot DONE) and the noisy
-non-working case (seed 0, r3 and r4 collide at 3175.721 ms), drawn from their traces."""
+non-working case (seed 0, r1 and r3 collide at 4562.891 ms), drawn from their traces."""
 
 from __future__ import annotations
 
@@ -62,8 +62,9 @@ def _frame_count(anim: Image.Image) -> int:
 
 
 def _an_obstacle_cell(system: RobotSystem) -> tuple[int, int]:
+    # the top row of the tallest block, where no route, label or callout is drawn
     ys, xs = np.nonzero(system.scenario.map.data == OCCUPIED)
-    return int(xs[len(xs) // 2]), int(ys[len(ys) // 2])
+    return int(xs[-1]), int(ys[-1])
 
 
 def _pixels_of(img: Image.Image, colour: tuple[int, int, int]) -> npt.NDArray[np.bool_]:
@@ -74,21 +75,21 @@ def _pixels_of(img: Image.Image, colour: tuple[int, int, int]) -> npt.NDArray[np
 def test_cases_are_the_documented_runs(working: Case, colliding: Case) -> None:
     assert working[1].end == "finished" and working[1].violations == []
     v = colliding[1].violations[0]
-    assert (v["property"], v["robots"], v["time_ms"]) == ("no_collision", ["r3", "r4"], 3175)
-    assert end_time_ms(working[1]) == 16667 and end_time_ms(colliding[1]) == 3175.721
+    assert (v["property"], v["robots"], v["time_ms"]) == ("no_collision", ["r1", "r3"], 4562)
+    assert end_time_ms(working[1]) == 19945 and end_time_ms(colliding[1]) == 4562.891
 
 
 def test_positions_interpolate_and_extrapolate_exactly(colliding: Case) -> None:
     system, trace = colliding
-    # r3 at 3094 ms is at (28, 27.4975) and at 3111 ms at (28, 27.4121): halfway at 3102.5
-    assert [s.time for s in trace.steps[-4:-2]] == [3094, 3111]
-    x, y = positions_at(system, trace, 3102.5)[2]
-    assert (x, y) == pytest.approx((28.0, 27.4548), abs=1e-9)
+    # r3 at 4544 ms is at (25, 15.0151) and at 4546 ms at (25, 15.005): halfway at 4545
+    assert [s.time for s in trace.steps[-4:-2]] == [4544, 4546]
+    x, y = positions_at(system, trace, 4545)[2]
+    assert (x, y) == pytest.approx((25.0, 15.01005), abs=1e-9)
     # the run stops at the contact, 29.7 ms after its last step: extrapolated at the
     # model's crossing rate the pair is exactly the collision distance (0.2 m) apart
     v = trace.violations[0]
     p = positions_at(system, trace, v["exact_time_ms"])
-    gap = math.dist(p[2], p[3]) * system.scenario.map.resolution
+    gap = math.dist(p[0], p[2]) * system.scenario.map.resolution
     assert gap == pytest.approx(0.2, abs=1e-5)
     assert v["distance_m"] < gap  # the closest approach lies later, inside the same delay
 
@@ -109,7 +110,8 @@ def test_frame_times() -> None:
 def test_outcome_text(working: Case, colliding: Case) -> None:
     assert outcome_text(working[1]) == "no violation"
     assert outcome_text(colliding[1]) == (
-        "no_collision violated at 3175.7 ms: r3 & r4 crossing/merge (0.198 m apart)")
+        "no_collision violated at 4562.9 ms: r1 & r3 crossing/merge (same target cell) "
+        "(0.193 m apart)")
 
 
 def test_png_of_the_working_run(working: Case, tmp_path: Path) -> None:
@@ -133,7 +135,7 @@ def test_png_marks_the_contact(colliding: Case, tmp_path: Path) -> None:
     run_png(system, trace, out)
     img = Image.open(out).convert("RGB")
     area = _map_area(img, system)
-    cells = trace.violations[0]["cells"]  # [[28, 28], [29, 27]]: the two robots' cells
+    cells = trace.violations[0]["cells"]  # [[24, 15], [25, 15]]: the two robots' cells
     centres = [cell_centre_px(system.scenario.map, (c[0], c[1]), 16) for c in cells]
     px, py = np.mean(centres, axis=0)
     red = _pixels_of(area, CONTACT_RGB)
@@ -152,7 +154,7 @@ def test_gif_of_the_working_run(working: Case, tmp_path: Path) -> None:
     assert time.perf_counter() - start < 10
     assert gif.stat().st_size < 5_000_000
     anim = Image.open(gif)
-    assert anim.format == "GIF" and _frame_count(anim) == len(frame_times(16667)) == 43
+    assert anim.format == "GIF" and _frame_count(anim) == len(frame_times(19945)) == 51
     assert anim.info["loop"] == 0
     durations = [frame.info["duration"] for frame in ImageSequence.Iterator(anim)]
     assert durations[0] == 100 and durations[-1] == 2000
@@ -174,7 +176,7 @@ def test_gif_ends_on_the_contact(colliding: Case, tmp_path: Path) -> None:
     out = tmp_path / "run.gif"
     run_gif(system, trace, out, fps=10, speedup=4.0)
     anim = Image.open(out)
-    assert _frame_count(anim) == len(frame_times(3175.721)) == 9
+    assert _frame_count(anim) == len(frame_times(4562.891)) == 13
     anim.seek(_frame_count(anim) - 1)
     assert _pixels_of(_map_area(anim, system), CONTACT_RGB).sum() > 60
     anim.seek(0)  # the caption names the outcome from the start, the map shows it at the end
