@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from tamodel.cli import main
+from tamodel.discretization import all_lane_offsets
 from tamodel.errors import InputError
 from tamodel.gridmap import Cell
 from tamodel.planning import (
@@ -23,10 +24,12 @@ from tamodel.planning import (
     path_cost,
     study_round,
     study_rounds,
+    study_setup,
     study_start_blocks,
     zigzag,
     zigzag_skips,
 )
+from tamodel.routes import lane_cells
 from tamodel.scenario_loader import load_scenario
 from tamodel.system import build_system
 
@@ -329,3 +332,30 @@ def test_algorithm_key_is_validated(tmp_path: Path) -> None:
         "../maps/", str(ROOT / "maps") + "/"))
     with pytest.raises(InputError, match="one of astar, study"):
         load_scenario(bad)
+
+
+def test_detours_use_the_study_search_with_the_lane_blocked() -> None:
+    """Every detour of the working case's trees is the study's replan, recomputed here."""
+    sc = load_scenario(SCENARIOS / "thesis-working.yaml")
+    system = build_system(sc)
+    res = sc.map.resolution
+    checked = 0
+    for r in sc.robots:
+        setup = study_setup(sc, r)
+        assert setup is not None and not setup.initial_blocked & {r.start}
+        planner = StudyPlanner(setup.map_blocked, setup.rounds)
+        lanes = all_lane_offsets(res, r.length, r.width, r.safe_margin, r.stop_zone)
+        tree = system.trees[r.id]
+        for route in tree.routes:
+            assert route.cells[-1] == r.goal and unit_moves(list(route.cells))
+            assert all(sc.map.is_free(c) for c in route.cells)
+        for (rid, p, back), dst in list(tree.detours.items())[:40]:
+            cells = tree.routes[rid].cells
+            lane = planner.relevant(lane_cells(cells, p, lanes))
+            expect = planner.plan_route(cells[p - back], r.goal, True, extra_blocked=lane)
+            got = None if dst is None else list(tree.routes[dst].cells)
+            assert got == expect
+            if expect is not None:
+                assert not set(expect) & lane  # the lane stays blocked, next to the robot too
+            checked += 1
+    assert checked > 50
