@@ -267,6 +267,15 @@ def test_r3_by_hand() -> None:
     """
     sc = load_scenario(SCENARIOS / "thesis-working.yaml")
     r3 = sc.robot("r3")
+    setup = study_setup(sc, r3)
+    assert setup is not None and setup.rounds == 1
+    raw = StudyPlanner(setup.map_blocked, setup.rounds).search(
+        r3.start, r3.goal, pre_blocked=setup.initial_blocked)
+    assert raw is not None
+    assert [sc.map.cell_to_pixel(c) for c in raw] == (
+        [(row, 25) for row in range(5, 36)] + [(36, 26), (37, 27)]
+        + [(row, 28) for row in range(38, 47)]
+        + [(46, 27), (47, 27), (47, 26), (48, 26), (48, 25)])
     route = initial_route(sc, r3)
     assert route is not None
     assert [sc.map.cell_to_pixel(c) for c in route] == R3_ROUTE

@@ -167,9 +167,10 @@ def test_gif_of_the_working_run(working: Case, tmp_path: Path) -> None:
     for k in range(system.n):  # at t = 0 each robot stands on its start, a disc in its colour
         sx, sy = cell_centre_px(system.scenario.map, system.scenario.robots[k].start, 16)
         disc = np.hypot(xs - sx, ys - sy) <= 6
-        # > 25, not more: at t = 0 the other four robots' scan records of r3 are drawn
-        # as squares round r3's start (35 of its own pixels stay visible)
-        assert (_pixels_of(area, ROBOT_COLOURS[k]) & disc).sum() > 25
+        # > 10, not more: at t = 0 the other robots' scan records of a robot are drawn
+        # as squares over its start (on the study's routes 19 of r4's pixels stay visible;
+        # the start mark, 7 px from the centre, lies outside the disc)
+        assert (_pixels_of(area, ROBOT_COLOURS[k]) & disc).sum() > 10
     assert set(tmp_path.iterdir()) == {gif, png}
 
 
