@@ -1,10 +1,14 @@
-"""Route planning on the inflated grid: deterministic A* and zig-zag merging (DESIGN §5).
+"""Route planning (DESIGN §5): deterministic A*, the study's planner, the zig-zag rule.
 
-The model explores every detour a robot may take, so the planner must give one fixed
-answer for one question: costs are exact integers (straight 1000, diagonal 1414) so
-no floating-point ties exist, and ties between equal costs are broken by a fixed
-rule (see `GridPlanner.astar`). Routes are lists of cells (x, y); the planning grid is
-a bool array `blocked[y, x]` (True = not traversable); outside the grid is blocked.
+The model explores every detour a robot may take, so a planner must give one fixed
+answer for one question. `GridPlanner` (`planner.algorithm: astar`) is the optimal
+8-connected A*: costs are exact integers (straight 1000, diagonal 1414) so no
+floating-point ties exist, and ties between equal costs are broken by a fixed rule
+(see `GridPlanner.astar`). `StudyPlanner` (`algorithm: study`) is the 2023 study's own
+planner, rule by rule, quirks included, so the thesis scenarios drive the study's
+routes; it is deterministic too (insertion order breaks its float ties). Both end with
+the study's local zig-zag rule (`zigzag`). Routes are lists of cells (x, y); grids are
+bool arrays `blocked[y, x]` (True = not traversable); outside the grid is blocked.
 
 `GridPlanner` precomputes the neighbour lists of a grid once; the route tree calls
 A* thousands of times on one grid, the module-level functions are conveniences.
