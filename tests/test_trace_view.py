@@ -151,9 +151,9 @@ def test_the_contact_is_the_recorded_collision(noisy: Case) -> None:
     system, run, view = noisy
     motion = Motion(view)
     v = view.collision
-    assert v is not None and view.collision_pair == (2, 3)
+    assert v is not None and view.collision_pair == (0, 2)
     hit = contact(motion, [r.width for r in system.scenario.robots])
-    assert hit is not None and hit.time == v.time_ms == 3175.721
+    assert hit is not None and hit.time == v.time_ms == 4562.891
     a, b = hit.pair
     # the cells the checker names are those the pair are leaving at the contact
     moving = [view.tracks[k].segment_at(hit.time) for k in hit.pair]
@@ -167,9 +167,9 @@ def test_the_contact_is_the_recorded_collision(noisy: Case) -> None:
         math.dist(hit.point, hit.positions[b]), abs=1e-12)  # equal widths: the midpoint
     # and the run's end, after the last step, is carried on by the crossings' own times
     assert view.end_ms > view.times[-1]
-    assert outcome_text(view).startswith("no_collision violated at 3175.7 ms: r3 & r4")
-    assert collision_text(v) == ("collision (crossing/merge): r3 & r4 moving from (28,28) and "
-                                 "(29,27), contact at 3175.721 ms")
+    assert outcome_text(view).startswith("no_collision violated at 4562.9 ms: r1 & r3")
+    assert collision_text(v) == ("collision (crossing/merge (same target cell)): r1 & r3 moving "
+                                 "from (24,15) and (25,15), contact at 4562.891 ms")
 
 
 def test_records_and_modes_at_any_instant(noisy: Case) -> None:
