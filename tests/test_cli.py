@@ -22,12 +22,10 @@ import pytest
 from PIL import Image
 
 REPO = Path(__file__).resolve().parents[1]
-DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "data"
+DATA = REPO / "tests" / "data"  # vendored public maps, see tests/data/README.md
 ROS = DATA / "ros"
 MAPF = DATA / "mapf"
 SMALL12 = REPO / "maps" / "small12.yaml"
-
-needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="shared map data not present")
 
 
 def tamodel(*args: str | Path, cwd: Path = REPO,
@@ -112,7 +110,6 @@ def expected_counts() -> dict[str, int]:
             "unknown": len(values) - values.count("0") - values.count("100")}
 
 
-@needs_data
 @pytest.mark.parametrize("yaml_name", ["nav2_testmap_pgm.yaml", "nav2_testmap.yaml"])
 def test_map_nav2_testmap_matches_map_server(yaml_name: str) -> None:
     data = ok_json(tamodel("map", ROS / yaml_name, "--json"))
@@ -124,7 +121,6 @@ def test_map_nav2_testmap_matches_map_server(yaml_name: str) -> None:
     assert {k: data[k] for k in counts} == counts
 
 
-@needs_data
 def test_map_png_is_the_map(tmp_path: Path) -> None:
     out = tmp_path / "out.png"
     data = ok_json(tamodel("map", ROS / "nav2_testmap.yaml", "--json", "--png", out))
@@ -138,7 +134,6 @@ def test_map_png_is_the_map(tmp_path: Path) -> None:
         assert rgb.getpixel((0, 0)) == (0, 0, 0)
 
 
-@needs_data
 @pytest.mark.parametrize("args", [
     (ROS / "turtlebot3_world.yaml",),
     (ROS / "nav2_depot.yaml",),

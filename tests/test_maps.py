@@ -39,7 +39,7 @@ from tamodel.pictures import (
 
 ROOT = Path(__file__).resolve().parent.parent
 MAPS = ROOT / "maps"
-DATA = ROOT.parent / "shared" / "data"
+DATA = ROOT / "tests" / "data"  # vendored public maps, see tests/data/README.md
 ROS = DATA / "ros"
 MAPF = DATA / "mapf"
 THRESHOLDS = "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
@@ -93,12 +93,20 @@ def trinary_oracle(pgm: Path, free_thresh: float) -> np.ndarray:
     return out[::-1]
 
 
+def oracle_counts(oracle: np.ndarray) -> dict[str, int]:
+    """Cell counts of an oracle grid, counted here and not by tamodel."""
+    free, occupied = int((oracle == FREE).sum()), int((oracle == OCCUPIED).sum())
+    return {"free": free, "occupied": occupied, "unknown": oracle.size - free - occupied}
+
+
 def test_turtlebot3_world() -> None:
     m = load_map(ROS / "turtlebot3_world.yaml")
     assert (m.width, m.height, m.resolution, m.origin) == (384, 384, 0.05, (-10.0, -10.0, 0.0))
-    assert m.counts() == {"free": 7939, "occupied": 795, "unknown": 138722}
+    oracle = trinary_oracle(ROS / "turtlebot3_world.pgm", 0.196)
+    assert m.counts() == oracle_counts(oracle) == {"free": 7939, "occupied": 795,
+                                                   "unknown": 138722}
     assert sum(m.counts().values()) == 384 * 384
-    assert np.array_equal(m.data, trinary_oracle(ROS / "turtlebot3_world.pgm", 0.196))
+    assert np.array_equal(m.data, oracle)
     assert m.data[0, 0] == UNKNOWN  # grey 205 outside the arena
     assert m.is_free(m.world_to_cell(-2.0, -0.5))  # TurtleBot3's default spawn point
     assert m.data[200, 200] == UNKNOWN and m.data[198, 198] == OCCUPIED  # pillar at (0, 0)
@@ -109,8 +117,10 @@ def test_nav2_depot_free_thresh_025_makes_grey_free() -> None:
     m = load_map(ROS / "nav2_depot.yaml")
     assert (m.width, m.height, m.resolution, m.origin) == (604, 307, 0.05, (0.0, 0.0, 0.0))
     # grey 205 is occ 0.196 < 0.25: free here, unknown under turtlebot3's 0.196
-    assert m.counts() == {"free": 179481, "occupied": 5947, "unknown": 0}
-    assert np.array_equal(m.data, trinary_oracle(ROS / "nav2_depot.pgm", 0.25))
+    oracle = trinary_oracle(ROS / "nav2_depot.pgm", 0.25)
+    assert m.counts() == oracle_counts(oracle) == {"free": 179481, "occupied": 5947,
+                                                   "unknown": 0}
+    assert np.array_equal(m.data, oracle)
     assert map_summary(m) == {
         "file": str(ROS / "nav2_depot.yaml"), "width": 604, "height": 307,
         "resolution": 0.05, "origin": [0.0, 0.0, 0.0],

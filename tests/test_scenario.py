@@ -96,7 +96,7 @@ def test_scenarios_are_bundled() -> None:
 def test_bundled_scenario_loads_with_free_reachable_endpoints(path: Path) -> None:
     s = load_scenario(path)
     assert s.name == path.stem
-    assert "/work/shared" not in path.read_text(encoding="utf-8")
+    assert "/work/" not in path.read_text(encoding="utf-8")  # no developer-machine paths
     assert occupied_endpoints(s) == []
     assert len({r.start for r in s.robots}) == len(s.robots)
     assert len({r.goal for r in s.robots}) == len(s.robots)

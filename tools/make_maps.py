@@ -5,7 +5,7 @@ here keeps them reviewable: every wall is a rectangle in this file, and
 tests/test_maps.py checks that running this script reproduces the committed bytes.
 It also copies the MovingAI benchmark files the project ships (see maps/ATTRIBUTION.md).
 
-    python tools/make_maps.py [--out maps] [--data ../shared/data]
+    python tools/make_maps.py [--out maps] [--data tests/data]
 """
 
 from __future__ import annotations
@@ -202,7 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "maps", help="output directory")
     parser.add_argument(
-        "--data", type=Path, default=ROOT.parent / "shared" / "data", help="public map data"
+        "--data", type=Path, default=ROOT / "tests" / "data", help="public map data"
     )
     args = parser.parse_args(argv)
     for path in write_maps(args.out, args.data):
