@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from tamodel.errors import InputError
+from tamodel.files import check_output
+from tamodel.limits import MAX_HORIZON_MS, MAX_TIMEOUT_S
 from tamodel.scenario import Scenario
 
 EXIT_OK, EXIT_VIOLATED, EXIT_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
@@ -45,6 +47,8 @@ def positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not value > 0:  # also rejects nan
         raise argparse.ArgumentTypeError(f"must be > 0, found {text}")
+    if not value <= MAX_TIMEOUT_S:  # inf is not a timeout: the engines need a deadline
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_TIMEOUT_S:g} s, found {text}")
     return value
 
 
@@ -54,8 +58,8 @@ def positive_int(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, found {value}")
+    if not 1 <= value <= MAX_HORIZON_MS:
+        raise argparse.ArgumentTypeError(f"must be 1..{MAX_HORIZON_MS}, found {value}")
     return value
 
 
@@ -68,12 +72,11 @@ def check_outputs(args: argparse.Namespace, files: Sequence[str] = ("png", "gif"
     """
     for name in files:
         value = getattr(args, name, None)
-        if value and Path(value).is_dir():
-            raise InputError(value, f"--{name}", "is a directory", expected="a file path")
+        if value:
+            check_output(Path(value), f"--{name}", make_parents=name == "trace")
     value = getattr(args, directory, None) if directory else None
-    if value and Path(value).exists() and not Path(value).is_dir():
-        raise InputError(value, f"--{directory}", "exists and is not a directory",
-                         expected="a directory for the trace files")
+    if value:
+        check_output(Path(value), f"--{directory}", directory=True)
 
 
 def load_checked_scenario(path: Path) -> Scenario:
@@ -238,6 +241,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         chooser = RandomChooser(args.seed)
         horizon = args.horizon
         stop_on = None
+    if horizon is not None:  # --horizon, or the replayed trace's
+        from tamodel.limits import check_horizon
+
+        check_horizon(sc, horizon, "--horizon" if replayed is None else "horizon of the trace")
     progress("running")
     t0 = time.perf_counter()
     try:

@@ -38,3 +38,37 @@ def write_atomic(path: Path, write: Callable[[BinaryIO], object], what: str = "f
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+def check_output(path: Path, key: str, *, directory: bool = False,
+                 make_parents: bool = False) -> None:
+    """Refuse, before any work, an output that could not be written after an hour's run.
+
+    `path` is a file to write (or, with `directory`, a directory to write files into,
+    created with its parents). The nearest existing directory on the way must accept
+    a new file: that is tried for real (a temporary file made and removed), because
+    permission bits do not tell a read-only mount or a root-owned directory apart.
+    """
+    path = Path(path)
+    what = "a directory for the output files" if directory else "a file path"
+    try:
+        if path.exists() and path.is_dir() != directory:
+            problem = "exists and is not a directory" if directory else "is a directory"
+            raise InputError(path, key, problem, expected=what)
+        if directory:
+            nearest = path
+        else:
+            nearest = path.parent if str(path.parent) else Path(".")
+            if not make_parents and not nearest.is_dir():
+                raise InputError(path, key, "its directory does not exist", found=str(nearest))
+        while not nearest.exists():
+            nearest = nearest.parent
+        if not nearest.is_dir():
+            raise InputError(path, key, f"{nearest} is a file, not a directory", expected=what)
+        with tempfile.TemporaryFile(dir=nearest, prefix=".tamodel-check."):
+            pass
+    except InputError:
+        raise
+    except (OSError, ValueError) as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise InputError(path, key, "cannot write here", found=reason, expected=what) from None

@@ -17,15 +17,18 @@ import hashlib
 import json
 import math
 import re
-from collections.abc import Callable, Hashable
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
+from tamodel import discretization as disc
+from tamodel import limits
 from tamodel.errors import InputError
 from tamodel.gridmap import ROS_SUFFIXES, Cell, OccupancyMap, load_map, load_scen
+from tamodel.gridmap.source import finite, is_file
+from tamodel.safe_yaml import load_yaml_text
 from tamodel.scenario import (
     PROPERTIES,
     Check,
@@ -49,28 +52,13 @@ ROBOT_ID = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 # reading the file
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that rejects a key given twice in one mapping.
-
-    Plain YAML keeps the last value silently; two `speed:` lines in one robot are
-    almost always a mistake, and a verifier must not guess which one was meant.
-    """
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Hashable, Any]:
-        seen: set[object] = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            if isinstance(key, Hashable) and key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", key_node.start_mark
-                )
-            seen.add(key)
-        return super().construct_mapping(node, deep=deep)
-
-
 def _read_yaml(path: Path) -> object:
-    """Load a YAML file, turning every I/O and syntax problem into an InputError."""
+    """Load a YAML file within the input limits (tamodel.safe_yaml), as an InputError if not."""
     try:
+        size = path.stat().st_size
+        if size > limits.MAX_TEXT_BYTES:
+            raise InputError(path, None, "file too large for a scenario",
+                             expected=f"at most {limits.MAX_TEXT_BYTES} bytes", found=size)
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(path, None, "file not found") from None
@@ -78,23 +66,10 @@ def _read_yaml(path: Path) -> object:
         raise InputError(path, None, "is a directory, not a scenario file") from None
     except UnicodeDecodeError as exc:
         raise InputError(path, None, f"not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise InputError(path, None, f"cannot read file: {exc.strerror or exc}") from None
-    try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
-    except yaml.MarkedYAMLError as exc:
-        raise InputError(path, None, _yaml_problem(exc)) from None
-    except yaml.YAMLError as exc:
-        raise InputError(path, None, f"malformed YAML: {exc}") from None
-
-
-def _yaml_problem(exc: yaml.MarkedYAMLError) -> str:
-    """One-line description of a YAML syntax error with a 1-based line and column."""
-    mark = exc.problem_mark or exc.context_mark
-    problem = exc.problem or exc.context or "syntax error"
-    if mark is None:
-        return f"malformed YAML: {problem}"
-    return f"malformed YAML at line {mark.line + 1}, column {mark.column + 1}: {problem}"
+    except (OSError, ValueError) as exc:
+        raise InputError(path, None, f"cannot read file: {getattr(exc, 'strerror', None) or exc}"
+                         ) from None
+    return load_yaml_text(text, path)
 
 
 # ---------------------------------------------------------------------------
@@ -137,6 +112,8 @@ def _mapping(ctx: _Ctx, raw: object, key: str, allowed: tuple[str, ...]) -> dict
 
 def _did_you_mean(name: str, allowed: tuple[str, ...]) -> str | None:
     """Hint naming the closest allowed word (a typo, or an abbreviation like `res`)."""
+    if len(name) > 64:  # no word we know is that long; difflib on megabytes is slow
+        return None
     close = difflib.get_close_matches(name, allowed, n=1)
     if not close and len(name) >= 3:
         close = [a for a in allowed if a.startswith(name)][:1]
@@ -177,7 +154,11 @@ def _bound_text(low: float, strict: bool, unit: str) -> str:
 
 
 def _number(low: float, *, strict: bool, unit: str = "", high: float | None = None) -> Parser:
-    """Parser for a real number with a lower (and optional upper) bound; ints are accepted."""
+    """Parser for a real number with a lower (and optional upper) bound; ints are accepted.
+
+    A number that does not fit a float (an integer of 400 digits) is out of range, not
+    an OverflowError; the limits that depend on the map are checked once it is known.
+    """
     bound = _bound_text(low, strict, "")
     if high is not None:
         bound += f" and <= {high:g}"
@@ -189,8 +170,8 @@ def _number(low: float, *, strict: bool, unit: str = "", high: float | None = No
             raise ctx.error(
                 key, "wrong type", expected=f"a number {bound}", found=raw, hint=_number_hint(raw)
             )
-        value = float(raw)  # type: ignore[arg-type]
-        if not math.isfinite(value):
+        value = finite(raw)
+        if value is None:
             raise ctx.error(key, "not a finite number", expected=f"a number {bound}", found=raw)
         if value < low or (strict and value == low) or (high is not None and value > high):
             raise ctx.error(key, "out of range", expected=f"a number {bound}", found=raw)
@@ -199,22 +180,25 @@ def _number(low: float, *, strict: bool, unit: str = "", high: float | None = No
     return parse
 
 
-def _integer(low: int, *, unit: str = "") -> Parser:
-    """Parser for an integer >= low (times are integer ms: 1500.0 is rejected, not rounded)."""
-    bound = _bound_text(low, False, unit)
+def _integer(low: int, high: int, *, unit: str = "") -> Parser:
+    """Parser for an integer in low..high (times are integer ms: 1500.0 is rejected)."""
+    bound = f"{low}..{high}" + (f" ({unit})" if unit else "")
 
     def parse(ctx: _Ctx, raw: object, key: str) -> object:
-        return _int_value(ctx, raw, key, low, bound)
+        return _int_value(ctx, raw, key, low, bound, high)
 
     return parse
 
 
-def _int_value(ctx: _Ctx, raw: object, key: str, low: int, bound: str) -> int:
+def _int_value(ctx: _Ctx, raw: object, key: str, low: int, bound: str,
+               high: int | None = None) -> int:
     if not isinstance(raw, int) or isinstance(raw, bool):
         hint = "times are whole milliseconds" if isinstance(raw, float) else _number_hint(raw)
         raise ctx.error(key, "wrong type", expected=f"an integer {bound}", found=raw, hint=hint)
-    if raw < low:
-        raise ctx.error(key, "out of range", expected=f"an integer {bound}", found=raw)
+    if raw < low or (high is not None and raw > high):
+        hint = "the limit is in tamodel/limits.py and the README" if high is not None \
+            and raw > high else None
+        raise ctx.error(key, "out of range", expected=f"an integer {bound}", found=raw, hint=hint)
     return raw
 
 
@@ -251,7 +235,7 @@ _ROBOT_FIELDS: dict[str, Parser] = {
     "collision_margin": _number(0, strict=False, unit="m"),
     "speed": _number(0, strict=True, unit="m/s"),
     "turn_rate": _number(0, strict=False, unit="deg/s"),
-    "max_waiting_time": _integer(1, unit="ms"),
+    "max_waiting_time": _integer(1, limits.MAX_DURATION_MS, unit="ms"),
     "scan_first": _boolean,
     "tolerance": _number(0, strict=False, unit="cells"),
     "start_heading": _heading,
@@ -261,39 +245,45 @@ _ROBOT_FIELDS: dict[str, Parser] = {
 def _phase(ctx: _Ctx, raw: object, key: str) -> object:
     if raw == "any":
         return None
-    if not isinstance(raw, int) or isinstance(raw, bool) or raw < 0:
-        raise ctx.error(key, "wrong value", expected='an integer >= 0 (ms) or "any"', found=raw)
+    if not isinstance(raw, int) or isinstance(raw, bool) or not 0 <= raw < limits.MAX_DURATION_MS:
+        raise ctx.error(key, "wrong value", found=raw,
+                        expected=f'an integer 0..{limits.MAX_DURATION_MS - 1} (ms) or "any"')
     return raw
 
 
 _LASER_FIELDS: dict[str, Parser] = {
-    "rate": _integer(1, unit="ms"),
+    "rate": _integer(1, limits.MAX_DURATION_MS, unit="ms"),
     "fov": _number(0, strict=True, unit="deg", high=360),
-    "angle_increment": _number(0, strict=True, unit="deg"),
+    "angle_increment": _number(0, strict=True, unit="deg", high=360),
     "max_range": _number(0, strict=True, unit="m"),
     "phase": _phase,
-    "phase_step": _integer(1, unit="ms"),
+    "phase_step": _integer(1, limits.MAX_DURATION_MS, unit="ms"),
 }
 
-_TIMING_FIELDS: dict[str, Parser] = {"jitter": _integer(0, unit="ms")}
-_RESOLUTION = _number(0, strict=True, unit="m/cell")
+_TIMING_FIELDS: dict[str, Parser] = {"jitter": _integer(0, limits.MAX_DURATION_MS, unit="ms")}
+_RESOLUTION = _number(limits.MIN_RESOLUTION_M, strict=False, unit="m/cell",
+                      high=limits.MAX_RESOLUTION_M)
 
 
 def _inflation(ctx: _Ctx, raw: object, key: str) -> object:
     if raw == "auto":
         return None
-    if not _is_number(raw) or not math.isfinite(float(raw)) or float(raw) < 0:  # type: ignore[arg-type]
+    value = finite(raw)
+    if value is None or value < 0:
         raise ctx.error(key, "wrong value", expected='a number >= 0 (m) or "auto"', found=raw)
-    return float(raw)  # type: ignore[arg-type]
+    return value
 
 
 _PLANNER_FIELDS: dict[str, Parser] = {"inflation": _inflation, "combine_zigzag": _boolean}
 
 
 def _backoff(ctx: _Ctx, raw: object, key: str) -> object:
-    if not isinstance(raw, list) or not raw:
-        raise ctx.error(key, "wrong type", expected="a non-empty list of integers >= 1", found=raw)
-    steps = tuple(_int_value(ctx, v, f"{key}[{i}]", 1, ">= 1 (cells)") for i, v in enumerate(raw))
+    expected = f"a list of 1..{limits.MAX_BACKOFF_CHOICES} integers"
+    if not isinstance(raw, list) or not raw or len(raw) > limits.MAX_BACKOFF_CHOICES:
+        raise ctx.error(key, "wrong type", expected=expected, found=raw)
+    bound = f"1..{limits.MAX_BACKOFF_CELLS} (cells)"
+    steps = tuple(_int_value(ctx, v, f"{key}[{i}]", 1, bound, limits.MAX_BACKOFF_CELLS)
+                  for i, v in enumerate(raw))
     _no_repeats(ctx, key, steps)
     return steps
 
@@ -306,8 +296,8 @@ def _no_repeats(ctx: _Ctx, key: str, values: tuple[object, ...]) -> None:
 
 _RECOVERY_FIELDS: dict[str, Parser] = {
     "backoff_steps": _backoff,
-    "max_replans": _integer(0),
-    "route_tree_limit": _integer(1, unit="routes"),
+    "max_replans": _integer(0, limits.MAX_REPLANS),
+    "route_tree_limit": _integer(1, limits.MAX_ROUTE_TREE_LIMIT, unit="routes"),
 }
 
 
@@ -316,10 +306,10 @@ def _properties(ctx: _Ctx, raw: object, key: str) -> object:
     if not isinstance(raw, list) or not raw:
         raise ctx.error(key, "wrong type", expected="a non-empty " + expected[2:], found=raw)
     for i, name in enumerate(raw):
-        if name not in PROPERTIES:
+        if not isinstance(name, str) or name not in PROPERTIES:
             raise ctx.error(
                 f"{key}[{i}]", "unknown property", expected="one of " + ", ".join(PROPERTIES),
-                found=name, hint=_did_you_mean(str(name), PROPERTIES),
+                found=name, hint=_did_you_mean(name, PROPERTIES) if isinstance(name, str) else None,
             )
     names = tuple(str(n) for n in raw)
     _no_repeats(ctx, key, names)
@@ -327,7 +317,9 @@ def _properties(ctx: _Ctx, raw: object, key: str) -> object:
 
 
 def _horizon(ctx: _Ctx, raw: object, key: str) -> object:
-    return None if raw is None else _int_value(ctx, raw, key, 1, "> 0 (ms)")
+    if raw is None:
+        return None
+    return _int_value(ctx, raw, key, 1, f"1..{limits.MAX_HORIZON_MS} (ms)", limits.MAX_HORIZON_MS)
 
 
 _CHECK_FIELDS: dict[str, Parser] = {"properties": _properties, "horizon": _horizon}
@@ -366,7 +358,7 @@ def _map(ctx: _Ctx, raw: object) -> OccupancyMap:
     if not isinstance(raw_file, str) or not raw_file:
         raise ctx.error(key, "wrong type", expected="a path to a map file", found=raw_file)
     path = ctx.file.parent / raw_file
-    if not path.is_file():
+    if not is_file(path):
         raise ctx.error(key, "map file not found", found=str(path))
     if resolution is not None and path.suffix.lower() in ROS_SUFFIXES:
         raise ctx.error(
@@ -410,9 +402,13 @@ def _pair(ctx: _Ctx, value: object, key: str, *, world: bool) -> tuple[float, fl
     out: list[float] = []
     for v in value:
         integral = isinstance(v, int) and not isinstance(v, bool)
-        if not (integral or (world and _is_number(v) and math.isfinite(v))):
+        number = finite(v) if world else None
+        if world and (number is None or abs(number) > limits.MAX_COORD_M):
+            raise ctx.error(key, "wrong value", found=value,
+                            expected=f"{expected} within {limits.MAX_COORD_M:g} m")
+        if not world and not integral:
             raise ctx.error(key, "wrong value", expected=expected, found=value)
-        out.append(float(v) if world else v)
+        out.append(number if number is not None else v)
     return out[0], out[1]
 
 
@@ -460,10 +456,11 @@ def _robots_from_scen(
     if not isinstance(raw_file, str) or not raw_file:
         raise ctx.error("robots.from_scen", "wrong type", expected="a path to a .scen file",
                         found=raw_file)
-    count = _int_value(ctx, _require(ctx, m, "robots", "count"), "robots.count", 1, ">= 1")
+    count = _int_value(ctx, _require(ctx, m, "robots", "count"), "robots.count", 1,
+                       f"1..{limits.MAX_ROBOTS}", limits.MAX_ROBOTS)
     first = _int_value(ctx, m.get("first", 0), "robots.first", 0, ">= 0")
     path = ctx.file.parent / raw_file
-    if not path.is_file():
+    if not is_file(path):
         raise ctx.error("robots.from_scen", "scenario file not found", found=str(path))
     pairs = load_scen(path, omap.height)
     if first + count > len(pairs):
@@ -488,6 +485,9 @@ def _robots(ctx: _Ctx, raw: object, base: RobotSpec, omap: OccupancyMap) -> tupl
     if isinstance(raw, dict):
         robots = _robots_from_scen(ctx, raw, base, omap)
     elif isinstance(raw, list) and raw:
+        if len(raw) > limits.MAX_ROBOTS:
+            raise ctx.error("robots", "too many robots", expected=f"at most {limits.MAX_ROBOTS}",
+                            found=len(raw))
         robots = _robot_list(ctx, raw, base, omap)
     else:
         raise ctx.error(
@@ -524,6 +524,11 @@ def _name(ctx: _Ctx, raw: object, path: Path) -> str:
         return path.stem
     if not isinstance(raw, str) or not raw.strip():
         raise ctx.error("name", "wrong type", expected="a non-empty string", found=raw)
+    # the name becomes part of output file names (NAME.no_collision.trace.json)
+    if len(raw) > 100 or raw in (".", "..") or any(c in raw for c in "/\\") \
+            or not raw.isprintable():
+        raise ctx.error("name", "not usable in a file name", found=raw,
+                        expected="at most 100 printable characters, no / or \\")
     return raw
 
 
@@ -561,7 +566,87 @@ def load_scenario(path: Path) -> Scenario:
             Check(), **_section(ctx, _optional(top, "check"), "check", _CHECK_FIELDS)
         ),
     )
+    _check_limits(ctx, scenario, top.get("robots"))
     return dataclasses.replace(scenario, digest=scenario_digest(scenario))
+
+
+# ---------------------------------------------------------------------------
+# limits that depend on the map (tamodel/limits.py; README "Limits")
+
+
+def _check_limits(ctx: _Ctx, s: Scenario, raw_robots: object) -> None:
+    """Refuse, before any planning, every scenario whose model would not fit the limits.
+
+    Each error names the key the value came from (the robot's own field, or
+    `defaults.F` when the robot inherits it) and the largest or smallest allowed value
+    on this map, so the user can fix it without reading code.
+    """
+    cells = s.map.width * s.map.height
+    if len(s.robots) * cells > limits.MAX_GOAL_TABLE:
+        raise ctx.error("robots", "too many robots for a map this large", found=len(s.robots),
+                        expected=f"robots x map cells <= {limits.MAX_GOAL_TABLE}, so at most "
+                        f"{limits.MAX_GOAL_TABLE // cells} robots on {cells} cells")
+    for i, robot in enumerate(s.robots):
+        own = raw_robots[i] if isinstance(raw_robots, list) else {}
+
+        def key(name: str, i: int = i, own: object = own) -> str:
+            return f"robots[{i}].{name}" if isinstance(own, dict) and name in own \
+                else f"defaults.{name}"
+
+        _robot_limits(ctx, s.map, robot, key)
+    _laser_limits(ctx, s)
+
+
+def _robot_limits(ctx: _Ctx, omap: OccupancyMap, r: RobotSpec, key: Callable[[str], str]) -> None:
+    res, most = omap.resolution, limits.MAX_DURATION_MS
+    edge = 1000.0 * res / r.speed  # finite or inf: speed > 0, res within its bounds
+    if disc.round_half_up(min(edge, 1e18)) < 1:
+        raise ctx.error(
+            key("speed"), "so fast that crossing a cell rounds to 0 ms", found=r.speed,
+            expected=f"at most {2000.0 * res:.6g} m/s on {res:g} m cells "
+            "(every crossing takes at least 1 ms)")
+    if edge * math.sqrt(2.0) > most:
+        raise ctx.error(
+            key("speed"), f"so slow that a crossing takes more than {most} ms", found=r.speed,
+            expected=f"at least {1000.0 * res * math.sqrt(2.0) / most * (1 + 1e-6):.6g} m/s")
+    if r.turn_rate > 0 and 1000.0 * 45.0 * 4 / r.turn_rate > most:
+        raise ctx.error(
+            key("turn_rate"), f"so slow that a turn takes more than {most} ms", found=r.turn_rate,
+            expected=f"0 (turning takes no time) or at least {180000.0 / most:g} deg/s")
+    ahead = res * math.sqrt(2.0) + r.length + r.stop_zone
+    if ahead / res > limits.MAX_LANE_CELLS:
+        name = "stop_zone" if r.stop_zone >= r.length else "length"
+        raise ctx.error(
+            key(name), f"the lane reaches more than {limits.MAX_LANE_CELLS} cells ahead",
+            found=getattr(r, name), expected=f"length + stop_zone <= "
+            f"{(limits.MAX_LANE_CELLS - math.sqrt(2.0)) * res:.4g} m on {res:g} m cells")
+    for name, total in (("width", r.width + r.safe_margin),
+                        ("collision_margin", r.width + r.collision_margin)):
+        if total / res > limits.MAX_LANE_CELLS:
+            which = name if name == "width" or r.collision_margin >= r.width else "width"
+            raise ctx.error(
+                key(which), f"robots this wide reach more than {limits.MAX_LANE_CELLS} cells",
+                found=getattr(r, which), expected=f"width + safe_margin and width + "
+                f"collision_margin <= {limits.MAX_LANE_CELLS * res:.4g} m on {res:g} m cells")
+    diagonal = math.hypot(omap.width, omap.height)
+    if r.tolerance > diagonal:
+        raise ctx.error(key("tolerance"), "goal tolerance larger than the map", found=r.tolerance,
+                        expected=f"at most {diagonal:.1f} cells (the map's diagonal)")
+
+
+def _laser_limits(ctx: _Ctx, s: Scenario) -> None:
+    res, laser = s.map.resolution, s.laser
+    reach = min(laser.max_range / res, float(max(s.map.width, s.map.height) - 1))
+    if reach > limits.MAX_LASER_CELLS:
+        raise ctx.error(
+            "laser.max_range", f"the laser sees more than {limits.MAX_LASER_CELLS} cells",
+            found=laser.max_range,
+            expected=f"at most {limits.MAX_LASER_CELLS * res:g} m on {res:g} m cells")
+    most = limits.horizon_limit_ms(laser.rate)
+    if s.check.horizon is not None and s.check.horizon > most:
+        raise ctx.error(
+            "check.horizon", f"more than {limits.MAX_HORIZON_SCANS} scan periods",
+            found=s.check.horizon, expected=f"at most {most} ms with laser.rate {laser.rate}")
 
 
 def scenario_digest(s: Scenario) -> str:

@@ -24,6 +24,7 @@ from fractions import Fraction
 from tamodel import discretization as disc
 from tamodel.errors import InputError
 from tamodel.gridmap import Cell, planning_blocked
+from tamodel.limits import check_horizon
 from tamodel.model.expr import (
     TRUE,
     And,
@@ -146,7 +147,9 @@ def _visibility_table(sc: Scenario) -> tuple[int, tuple[int, ...]]:
     size = 2 * reach + 1
     table = [0] * (8 * size * size)
     for head in range(8):
-        for dx, dy in disc.visibility_offsets(head, res, laser.fov, laser.max_range):
+        # a range past the table's square sees the same cells in it: do not enumerate beyond
+        seen = min(laser.max_range, (reach + 1) * res * math.sqrt(2.0))
+        for dx, dy in disc.visibility_offsets(head, res, laser.fov, seen):
             if abs(dx) <= reach and abs(dy) <= reach:
                 table[(head * size + dx + reach) * size + dy + reach] = 1
     return reach, tuple(table)
@@ -182,9 +185,12 @@ def build_system(sc: Scenario) -> RobotSystem:
         )
         for r in robots
     ]
-    trees = build_route_trees(
-        geoms, sc.recovery.backoff_steps, sc.recovery.max_replans, sc.recovery.route_tree_limit
-    )
+    try:
+        trees = build_route_trees(
+            geoms, sc.recovery.backoff_steps, sc.recovery.max_replans, sc.recovery.route_tree_limit
+        )
+    except InputError as e:  # the route builder does not know the file: name the scenario
+        raise (e.with_file(sc.path) if e.file is None else e) from None
     for k, r in enumerate(robots):
         if not trees[r.id].routes or not trees[r.id].routes[0].cells:
             raise InputError(sc.path, f"robots[{k}].goal", f"robot {r.id}: goal unreachable")
@@ -332,6 +338,7 @@ def build_system(sc: Scenario) -> RobotSystem:
         for k, r in enumerate(robots)
     )
     horizon = sc.check.horizon or 3 * max(undisturbed)
+    check_horizon(sc, horizon, "check.horizon")
     dist2 = tuple(
         tuple(
             (Fraction(repr(disc.collision_distance(a.width, a.collision_margin, b.width,

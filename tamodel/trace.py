@@ -17,6 +17,7 @@ from typing import Any
 
 from tamodel.errors import InputError
 from tamodel.files import write_atomic
+from tamodel.limits import MAX_HORIZON_MS, MAX_NESTING, MAX_TRACE_BYTES
 
 FORMAT = "tamodel-trace"
 VERSION = 1
@@ -100,35 +101,145 @@ class Trace:
 
 
 def load_trace(path: Path) -> Trace:
-    """Read a trace file; any problem is an InputError naming the file and key."""
+    """Read a trace file; any problem is an InputError naming the file and key.
+
+    A trace comes from outside (a colleague's run, a CI artefact), so it is checked
+    as strictly as a scenario: size and nesting within the limits, UTF-8, and every
+    field of the type docs/trace-format.md gives, before a replay reads any of it.
+    """
+    path = Path(path)
     try:
-        raw = json.loads(path.read_text())
+        size = path.stat().st_size
+        if size > MAX_TRACE_BYTES:
+            raise InputError(path, None, "trace file too large",
+                             expected=f"at most {MAX_TRACE_BYTES} bytes", found=size)
+        text = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
         raise InputError(path, None, "trace file not found") from None
-    except OSError as e:
-        raise InputError(path, None, f"cannot read trace: {e.strerror}") from None
+    except IsADirectoryError:
+        raise InputError(path, None, "is a directory, not a trace file") from None
+    except UnicodeDecodeError as e:
+        raise InputError(path, None, f"not UTF-8 text (byte {e.start})") from None
+    except (OSError, ValueError) as e:
+        raise InputError(path, None, f"cannot read trace: {getattr(e, 'strerror', None) or e}"
+                         ) from None
+    try:
+        raw = json.loads(text, parse_constant=_no_constant)
     except json.JSONDecodeError as e:
         raise InputError(path, None, f"not JSON: {e.msg} at line {e.lineno}") from None
-    if not isinstance(raw, dict) or raw.get("format") != FORMAT:
-        raise InputError(path, "format", "not a tamodel trace", expected=FORMAT,
-                         found=raw.get("format") if isinstance(raw, dict) else type(raw).__name__)
-    if raw.get("version") != VERSION:
-        raise InputError(path, "version", "unsupported trace version", expected=str(VERSION),
-                         found=raw.get("version"))
-    try:
-        choices = [Choice(int(c["time"]), str(c["process"]), str(c["label"]),
-                          {str(k): int(x) for k, x in c["values"].items()})
-                   for c in raw["choices"]]
-        steps = [
-            Step(int(s["time"]),
-                 tuple(Event(e["process"], e["robot"], e["label"], dict(e.get("values", {})))
-                       for e in s["events"]),
-                 tuple(s["robots"]))
-            for s in raw["steps"]
-        ]
-        return Trace(str(raw["scenario"]), str(raw["digest"]), str(raw["engine"]),
-                     int(raw["horizon"]), choices, steps, list(raw["violations"]),
-                     str(raw["end"]), dict(raw.get("properties", {})),
-                     None if raw.get("stop_on") is None else [str(p) for p in raw["stop_on"]])
-    except (KeyError, TypeError, ValueError, AttributeError) as e:
-        raise InputError(path, None, f"malformed trace ({type(e).__name__}: {e})") from None
+    except RecursionError:
+        raise InputError(path, None, f"JSON nested more than {MAX_NESTING} levels deep") from None
+    except ValueError as e:  # an integer of more than 4300 digits, NaN, Infinity
+        raise InputError(path, None, f"not JSON: {e}") from None
+    if _depth(raw) > MAX_NESTING:
+        raise InputError(path, None, f"JSON nested more than {MAX_NESTING} levels deep")
+    return _Reader(path).trace(raw)
+
+
+def _no_constant(name: str) -> object:
+    raise ValueError(f"{name} is not a number in a trace")
+
+
+def _depth(value: object) -> int:
+    """Nesting depth of lists and dicts, without recursion (json already bounded it)."""
+    deepest, stack = 0, [(value, 1)]
+    while stack:
+        item, d = stack.pop()
+        if isinstance(item, dict | list):
+            deepest = max(deepest, d)
+            if d <= MAX_NESTING:
+                stack.extend((v, d + 1) for v in (item.values() if isinstance(item, dict)
+                                                  else item))
+    return deepest
+
+
+@dataclass(frozen=True)
+class _Reader:
+    """Typed access to the JSON of one trace file, each failure naming the key path."""
+
+    path: Path
+
+    def fail(self, key: str, expected: str, found: object) -> InputError:
+        return InputError(self.path, key, "wrong type", expected=expected, found=found)
+
+    def get(self, obj: dict[str, Any], key: str, where: str) -> object:
+        if key not in obj:
+            raise InputError(self.path, f"{where}{key}", "missing key")
+        return obj[key]
+
+    def mapping(self, value: object, key: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(key, "an object", value)
+        return value
+
+    def items(self, value: object, key: str) -> list[Any]:
+        if not isinstance(value, list):
+            raise self.fail(key, "a list", value)
+        return value
+
+    def integer(self, value: object, key: str, low: int = -(2**63), high: int = 2**63 - 1) -> int:
+        if not isinstance(value, int) or isinstance(value, bool) or not low <= value <= high:
+            raise self.fail(key, f"an integer {low}..{high}", value)
+        return value
+
+    def text(self, value: object, key: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(key, "a string", value)
+        return value
+
+    def values(self, value: object, key: str) -> dict[str, int]:
+        m = self.mapping(value, key)
+        return {self.text(k, key): self.integer(v, f"{key}.{k}") for k, v in m.items()}
+
+    def trace(self, raw: object) -> Trace:
+        top = self.mapping(raw, "(top level)")
+        if top.get("format") != FORMAT:
+            raise InputError(self.path, "format", "not a tamodel trace", expected=FORMAT,
+                             found=top.get("format"))
+        if top.get("version") != VERSION or isinstance(top.get("version"), bool):
+            raise InputError(self.path, "version", "unsupported trace version",
+                             expected=str(VERSION), found=top.get("version"))
+        choices = [self.choice(c, f"choices[{i}]")
+                   for i, c in enumerate(self.items(self.get(top, "choices", ""), "choices"))]
+        steps = [self.step(st, f"steps[{i}]")
+                 for i, st in enumerate(self.items(self.get(top, "steps", ""), "steps"))]
+        violations = [self.mapping(v, f"violations[{i}]") for i, v in
+                      enumerate(self.items(self.get(top, "violations", ""), "violations"))]
+        stop_on = top.get("stop_on")
+        if stop_on is not None:
+            stop_on = [self.text(p, f"stop_on[{i}]")
+                       for i, p in enumerate(self.items(stop_on, "stop_on"))]
+        properties = self.mapping(top.get("properties", {}), "properties")
+        return Trace(
+            self.text(self.get(top, "scenario", ""), "scenario"),
+            self.text(self.get(top, "digest", ""), "digest"),
+            self.text(self.get(top, "engine", ""), "engine"),
+            self.integer(self.get(top, "horizon", ""), "horizon", 1, MAX_HORIZON_MS),
+            choices, steps, violations,
+            self.text(self.get(top, "end", ""), "end"),
+            dict(properties), stop_on,
+        )
+
+    def choice(self, raw: object, key: str) -> Choice:
+        c = self.mapping(raw, key)
+        w = f"{key}."
+        return Choice(self.integer(self.get(c, "time", w), f"{w}time", 0, MAX_HORIZON_MS),
+                      self.text(self.get(c, "process", w), f"{w}process"),
+                      self.text(self.get(c, "label", w), f"{w}label"),
+                      self.values(self.get(c, "values", w), f"{w}values"))
+
+    def step(self, raw: object, key: str) -> Step:
+        st = self.mapping(raw, key)
+        w = f"{key}."
+        events = []
+        for j, e in enumerate(self.items(self.get(st, "events", w), f"{w}events")):
+            ek = f"{w}events[{j}]"
+            ev = self.mapping(e, ek)
+            events.append(Event(self.text(self.get(ev, "process", ek + "."), f"{ek}.process"),
+                                self.text(self.get(ev, "robot", ek + "."), f"{ek}.robot"),
+                                self.text(self.get(ev, "label", ek + "."), f"{ek}.label"),
+                                self.values(ev.get("values", {}), f"{ek}.values")))
+        robots = tuple(self.mapping(r, f"{w}robots[{j}]")
+                       for j, r in enumerate(self.items(self.get(st, "robots", w), f"{w}robots")))
+        return Step(self.integer(self.get(st, "time", w), f"{w}time", 0, MAX_HORIZON_MS),
+                    tuple(events), robots)

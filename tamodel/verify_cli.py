@@ -29,6 +29,10 @@ def _setup(args: argparse.Namespace) -> tuple[Any, list[str]]:
         if p not in PROPERTIES:
             raise InputError(None, "--property", "unknown property",
                              expected=" | ".join(PROPERTIES), found=p)
+    if getattr(args, "horizon", None) is not None:
+        from tamodel.limits import check_horizon
+
+        check_horizon(sc, args.horizon, "--horizon")
     progress("building route trees and the model network")
     return build_system(sc), props
 

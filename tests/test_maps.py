@@ -347,7 +347,7 @@ def test_bad_yaml_fields_name_the_key(tmp_path: Path, extra: str, key: str) -> N
 def test_bad_files(tmp_path: Path) -> None:
     yml = write_map(tmp_path, p5(1, 1, [254]))
     yml.write_text("image: m.pgm\nresolution: [0.5\n")
-    assert "malformed YAML" in raises(yml).problem and raises(yml).key == "line 3"
+    assert "malformed YAML at line 3" in raises(yml).problem
     yml.write_text("- just\n- a list\n")
     assert raises(yml).file == str(yml)
     assert "not found" in raises(tmp_path / "nope.yaml").problem

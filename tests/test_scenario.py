@@ -434,7 +434,8 @@ def test_map_errors_come_through_from_the_map_loader(tmp_path: Path) -> None:
 def test_from_scen_count_beyond_the_file(tmp_path: Path) -> None:
     path = _write(tmp_path, (
         f"map: {{file: {ROOT / 'maps' / 'random-32-32-10.map'}, resolution: 0.5}}\n"
-        f"robots: {{from_scen: {ROOT / 'maps' / 'random-32-32-10-random-1.scen'}, count: 462}}\n"
+        f"robots: {{from_scen: {ROOT / 'maps' / 'random-32-32-10-random-1.scen'}, "
+        "first: 300, count: 162}\n"
     ))
     err = _error(path)
     assert err.key == "robots.count" and "461" in err.problem

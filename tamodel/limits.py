@@ -1,0 +1,87 @@
+"""Every input limit in one table (README "Limits" lists the same numbers).
+
+A verifier that a team puts in CI must answer every input with an exit code in a
+bounded time, so each size the work grows with is capped here and checked while
+the input is read, before any planning or model building starts. Going over a limit
+is bad input (exit 2): the user must change the file, and the error says which key
+and what the largest allowed value is. Exit 3 ("unknown") is kept for budgets that
+run out during the search itself (--timeout, --max-states).
+
+The numbers are chosen so that the largest accepted input still builds its model in
+seconds and fits a laptop's memory; none of the bundled scenarios is near any of them.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from tamodel.scenario import Scenario
+
+# ---- files -------------------------------------------------------------------------
+MAX_TEXT_BYTES = 16 * 1024 * 1024
+"""Scenario YAML, map YAML, MovingAI .map and .scen files (16 MiB)."""
+MAX_IMAGE_BYTES = 64 * 1024 * 1024
+"""A map image file (64 MiB)."""
+MAX_TRACE_BYTES = 256 * 1024 * 1024
+"""A trace file given to --replay / --choices (256 MiB)."""
+MAX_NESTING = 64
+"""Depth of nested mappings/lists in a YAML or JSON file."""
+MAX_YAML_ALIASES = 10_000
+"""`*alias` references in one YAML file."""
+MAX_YAML_NODES = 1_000_000
+"""Nodes of a YAML document counted with every alias expanded (stops alias bombs)."""
+MAX_QUOTE_CHARS = 80
+"""How much of a bad value an error message quotes."""
+MAX_MESSAGE_CHARS = 600
+"""Longest error line (key paths and quoted values included)."""
+
+# ---- maps --------------------------------------------------------------------------
+MAX_MAP_CELLS = 4096 * 4096
+"""Cells (pixels) of a decoded map, checked from the image header before decoding."""
+MAX_COORD_M = 1e9
+"""|origin x, y|, |world x, y| and the map's extent, in metres."""
+MIN_RESOLUTION_M = 1e-6
+MAX_RESOLUTION_M = 1e6
+
+# ---- scenarios ---------------------------------------------------------------------
+MAX_ROBOTS = 256
+MAX_GOAL_TABLE = 8 * 1024 * 1024
+"""robots x map cells (the model's per-robot goal table)."""
+MAX_DURATION_MS = 3_600_000
+"""Any one time value in ms: scan period, phase, jitter, waiting time, a crossing or a
+turn (one hour). Below it, sums over a horizon stay far inside 32-bit solver ints."""
+MAX_HORIZON_MS = 2**31 - 1
+"""The horizon fits a signed 32-bit integer (UPPAAL's int, Z3 bit-vectors)."""
+MAX_HORIZON_SCANS = 200_000
+"""Scan periods in one horizon: the length of a run any engine steps through."""
+MAX_LANE_CELLS = 64
+"""How far (cells) a robot's lane reaches: step + length + stop_zone, or its width."""
+MAX_LASER_CELLS = 256
+"""How far (cells) the laser sees on the map: min(max_range / res, map side)."""
+MAX_REPLANS = 16
+MAX_BACKOFF_CHOICES = 16
+MAX_BACKOFF_CELLS = 1000
+MAX_ROUTE_TREE_LIMIT = 1_000_000
+"""The largest `recovery.route_tree_limit` a scenario may set (default 20,000)."""
+MAX_TIMEOUT_S = 1e6
+"""--timeout, in seconds (about 11.6 days); `inf` is not a timeout."""
+
+
+def horizon_limit_ms(scan_period_ms: int) -> int:
+    """The longest horizon allowed with this scan period (both limits above)."""
+    return min(MAX_HORIZON_MS, MAX_HORIZON_SCANS * scan_period_ms)
+
+
+def check_horizon(scenario: Scenario, horizon: int, key: str) -> None:
+    """Refuse a horizon (the scenario's default, or --horizon) longer than the limits."""
+    from tamodel.errors import InputError
+
+    most = horizon_limit_ms(scenario.laser.rate)
+    if horizon > most:
+        default = " (3 x the slowest robot's undisturbed route time)" \
+            if key == "check.horizon" and scenario.check.horizon is None else ""
+        raise InputError(
+            scenario.path, key, f"horizon{default} longer than {MAX_HORIZON_SCANS} scan periods",
+            expected=f"at most {most} ms with laser.rate {scenario.laser.rate}", found=horizon,
+            hint="set check.horizon, or a faster robot or scan rate")
