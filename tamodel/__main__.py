@@ -1,7 +1,5 @@
 """`python -m tamodel` runs the command line."""
 
-import sys
+from tamodel.cli import run_and_exit
 
-from tamodel.cli import main
-
-sys.exit(main())
+run_and_exit()

@@ -349,5 +349,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
+def run_and_exit() -> None:
+    """The program's entry point: main(), then exit without tearing the heap down.
+
+    After a z3 run, freeing millions of solver terms one reference at a time took
+    longer than the run's last minute (results printed at 29 s, exit at 52 s); the
+    output is complete and flushed by then, so skip interpreter teardown.
+    """
+    code = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (BrokenPipeError, ValueError):
+        pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run_and_exit()

@@ -85,3 +85,9 @@ def check_horizon(scenario: Scenario, horizon: int, key: str) -> None:
             scenario.path, key, f"horizon{default} longer than {MAX_HORIZON_SCANS} scan periods",
             expected=f"at most {most} ms with laser.rate {scenario.laser.rate}", found=horizon,
             hint="set check.horizon, or a faster robot or scan rate")
+
+
+STATE_MEMORY_BYTES = 512 * 1024 * 1024
+"""What the explorer's stored states may take by default (the --max-states default is
+this divided by the size of one state), so a laptop answers "unknown" instead of
+swapping or being killed."""

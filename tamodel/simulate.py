@@ -11,6 +11,7 @@ can be re-run exactly.
 from __future__ import annotations
 
 import random
+import time
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -150,8 +151,11 @@ class Interpreter:
 
     def run(self, chooser: Chooser, horizon: int | None = None, engine: str = "simulate",
             stop_at_violation: bool = True, record_steps: bool = True,
-            stop_on: Collection[str] | None = None) -> Run:
+            stop_on: Collection[str] | None = None, deadline: float | None = None) -> Run:
         """Run until every robot is finished, the horizon, a livelock, or a violation.
+
+        With a `deadline` (time.monotonic()) the run also ends, with end "timeout",
+        at the first instant after it (the report's run must fit --timeout).
 
         With stop_at_violation the run ends at the first violation of a property in
         `stop_on` (default: every property); others are recorded and the run goes on.
@@ -180,6 +184,9 @@ class Interpreter:
         if first:
             note([first])
         while True:
+            if deadline is not None and time.monotonic() > deadline:
+                end = "timeout"
+                break
             events: list[Event] = []
             for _ in range(MAX_EVENTS_PER_INSTANT):
                 nxt = cn.next_process(s)

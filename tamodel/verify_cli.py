@@ -79,7 +79,9 @@ def _report(args: argparse.Namespace, system: Any, result: BmcResult, what: str)
     if first is None:
         from tamodel.simulate import Interpreter, RandomChooser
 
-        first = Interpreter(system).run(RandomChooser(0), result.horizon, record_steps=False)
+        # bounded by what is left of --timeout; a run cut short reports the modes it reached
+        first = Interpreter(system).run(RandomChooser(0), result.horizon, record_steps=False,
+                                        deadline=getattr(args, "deadline", None))
     robots = [r.to_json() for r in first.robots]
     data = {
         "properties": props,
@@ -143,10 +145,11 @@ def cmd_bmc(args: argparse.Namespace) -> int:
     from tamodel.cli import progress
 
     started = time.monotonic()
+    args.deadline = started + float(args.timeout) - 0.5
     system, props = _setup(args)
     try:
         result = check(system, props, args.engine, _budget(args, started), args.depth,
-                       args.horizon, progress)
+                       args.horizon, progress, max_states=args.max_states)
     except EngineError as e:
         # a disagreement between engine and interpreter is a tamodel bug: say so, exit 3
         print(f"tamodel: internal engine error (please report): {e}", file=sys.stderr)
@@ -158,9 +161,11 @@ def cmd_prove(args: argparse.Namespace) -> int:
     from tamodel.cli import progress
 
     started = time.monotonic()
+    args.deadline = started + float(args.timeout) - 0.5
     system, props = _setup(args)
     try:
-        result = prove(system, props, _budget(args, started), progress, args.engine)
+        result = prove(system, props, _budget(args, started), progress, args.engine,
+                       max_states=args.max_states)
     except EngineError as e:
         print(f"tamodel: internal engine error (please report): {e}", file=sys.stderr)
         return 3
@@ -182,6 +187,9 @@ def add_commands(sub: Any) -> None:
                    "(default 120)")
     b.add_argument("--horizon", type=positive_int, default=None,
                    help="ms (default: the scenario's)")
+    b.add_argument("--max-states", type=positive_int, default=None,
+                   help="explicit engine: states to store before answering unknown (default: "
+                   "what fits 512 MB, from the size of one state)")
     b.add_argument("--out", default="tamodel-out", help="directory for counterexample traces")
     b.add_argument("--png", help="picture of the first counterexample")
     b.add_argument("--gif", help="animation of the first counterexample")
@@ -197,6 +205,8 @@ def add_commands(sub: Any) -> None:
                    "arbitrary state, experimental (finds counterexamples, rarely proves)")
     p.add_argument("--timeout", type=positive_float, default=300.0,
                    help="seconds for the whole command (default 300)")
+    p.add_argument("--max-states", type=positive_int, default=None,
+                   help="states to store before answering unknown (default: what fits 512 MB)")
     p.add_argument("--out", default="tamodel-out")
     p.add_argument("--png")
     p.add_argument("--gif")

@@ -6,6 +6,7 @@ limit these hit.
 
 from __future__ import annotations
 
+import json
 import struct
 import subprocess
 import sys
@@ -267,3 +268,72 @@ def test_subprocess_exit_codes(tmp_path: Path) -> None:
     assert r.stderr.count("tamodel: error:") == 1
     r = shell("bmc", path, "--timeout", "inf")
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+# ---- budgets: time, states, Ctrl-C ---------------------------------------------------------
+
+
+def test_state_budget_ends_in_unknown_with_the_numbers(tmp_path: Path) -> None:
+    """A tree far too wide to enumerate (every phase vector) stops at --max-states: exit 3."""
+    r = run("bmc", REPO / "scenarios" / "small-merge-any.yaml", "--engine", "explicit",
+            "--max-states", "50", "--property", "in_free_space", "--json",
+            "--out", tmp_path)
+    assert r.traceback is None and r.code == 3, (r.code, r.stderr[-2000:])
+    data = json.loads(r.stdout)
+    verdict = data["properties"]["in_free_space"]
+    assert verdict["verdict"] == "unknown"
+    assert "state budget (--max-states 50)" in verdict["detail"]
+    assert data["stats"]["states"] > 50  # the count at which it stopped, in the report
+
+
+def test_default_state_budget_scales_with_the_state() -> None:
+    from tamodel.engines.explicit import default_max_states
+    from tamodel.system import build_system
+
+    small = build_system(load_scenario(REPO / "scenarios" / "merge-2.yaml"))
+    net = small.network
+    entries = (sum(v.size for v in net.variables) + sum(c.size for c in net.clocks)
+               + len(net.processes) + 1)
+    budget = default_max_states(small)
+    assert budget * (32 * entries + 400) <= limits.STATE_MEMORY_BYTES
+    assert budget > 100_000  # two robots: a large budget, far above merge-2's state space
+
+
+def test_interpreter_run_stops_at_its_deadline() -> None:
+    """The report's extra run keeps to --timeout: past the deadline it ends at once."""
+    import time
+
+    from tamodel.simulate import Interpreter, RandomChooser
+    from tamodel.system import build_system
+
+    system = build_system(load_scenario(REPO / "scenarios" / "merge-2.yaml"))
+    cut = Interpreter(system).run(RandomChooser(0), deadline=time.monotonic() - 1)
+    assert cut.trace.end == "timeout" and cut.trace.steps == []
+    whole = Interpreter(system).run(RandomChooser(0), deadline=time.monotonic() + 3600)
+    assert whole.trace.end != "timeout" and whole.trace.steps
+
+
+def test_ctrl_c_in_search_keeps_the_collision_found(tmp_path: Path) -> None:
+    """SIGINT after the search reported a violation: the trace is kept, the rest unknown."""
+    import os
+    import signal
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tamodel", "bmc", "scenarios/small-merge-any.yaml",
+         "--engine", "search", "--timeout", "300", "--out", str(tmp_path)],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    seen = []
+    for line in proc.stderr:  # progress lines arrive as the search finds things
+        seen.append(line)
+        if "search: no_collision violated" in line:
+            break
+    time.sleep(0.5)
+    os.kill(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert "Traceback" not in err, err
+    assert proc.returncode == 1, (proc.returncode, out, "".join(seen) + err)
+    assert "no_collision   VIOLATED" in out and "stopped: interrupted" in out
+    assert (tmp_path / "small-merge-any.no_collision.trace.json").is_file()
+    assert "in_free_space  UNKNOWN   interrupted" in out

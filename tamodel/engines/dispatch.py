@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from tamodel.engines.bmc import Bmc
-from tamodel.engines.explicit import Explorer
+from tamodel.engines.explicit import Explorer, default_max_states
 from tamodel.engines.results import BmcResult, PropertyVerdict, replay_counterexample
 from tamodel.simulate import Interpreter, RandomChooser
 from tamodel.system import RobotSystem
@@ -47,42 +47,62 @@ def random_search(system: RobotSystem, properties: Sequence[str], horizon: int,
     interp = Interpreter(system)
     found: dict[str, PropertyVerdict] = {}
     seed = 0
-    while time.monotonic() - t0 < budget_s and len(found) < len(properties):
-        run = interp.run(RandomChooser(seed), horizon, record_steps=False,
-                         stop_on=[p for p in properties if p not in found])
-        for v in run.violations:
-            if v.property in properties and v.property not in found:
-                verdict = replay_counterexample(system, v.property, len(run.trace.choices),
-                                                run.trace.choices, horizon, "search")
-                verdict.detail += f" (random search, seed {seed})"
-                found[v.property] = verdict
-                progress(f"search: {v.property} violated in the run of seed {seed}")
-        seed += 1
+    stopped = ""
+    try:
+        while time.monotonic() - t0 < budget_s and len(found) < len(properties):
+            run = interp.run(RandomChooser(seed), horizon, record_steps=False,
+                             stop_on=[p for p in properties if p not in found])
+            for v in run.violations:
+                if v.property in properties and v.property not in found:
+                    verdict = replay_counterexample(system, v.property, len(run.trace.choices),
+                                                    run.trace.choices, horizon, "search")
+                    verdict.detail += f" (random search, seed {seed})"
+                    found[v.property] = verdict
+                    progress(f"search: {v.property} violated in the run of seed {seed}")
+            seed += 1
+    except KeyboardInterrupt:  # Ctrl-C: keep what was found, the rest is unknown
+        stopped = "interrupted"
     open_props = {p: PropertyVerdict(p, "unknown", None, "",
-                                     detail=f"no violation in {seed} random runs")
+                                     detail=f"{stopped + ': ' if stopped else ''}"
+                                     f"no violation in {seed} random runs")
                   for p in properties if p not in found}
     verdicts = {**open_props, **found}
     return BmcResult({p: verdicts[p] for p in properties}, 0, horizon, False, "search",
-                     elapsed_s=time.monotonic() - t0, stats={"runs": seed})
+                     elapsed_s=time.monotonic() - t0, stopped=stopped, stats={"runs": seed})
 
 
 def check(system: RobotSystem, properties: Sequence[str], engine: str = "auto",
           timeout: float = 120.0, depth: int | None = None, horizon: int | None = None,
-          progress: Callable[[str], None] | None = None) -> BmcResult:
-    """Bounded check of `properties` up to the horizon with the chosen engine(s)."""
+          progress: Callable[[str], None] | None = None,
+          max_states: int | None = None) -> BmcResult:
+    """Bounded check of `properties` up to the horizon with the chosen engine(s).
+
+    `max_states` bounds the explicit engine's memory (default: default_max_states);
+    `timeout` is shared by everything this runs.
+    """
+    started = time.monotonic()
     say = progress or (lambda _m: None)
     horizon = system.horizon if horizon is None else horizon
     if engine == "explicit" or (engine == "auto"
                                 and initial_branching(system) <= EXPLICIT_BRANCHING_LIMIT):
         say(f"explicit exploration of every choice up to {horizon} ms")
         bounded = [p for p in properties if p != "no_livelock"]
-        result = Explorer(system, bounded, horizon, progress=say).run(timeout, max_depth=depth)
+        budget = default_max_states(system) if max_states is None else max_states
+        result = Explorer(system, bounded, horizon, progress=say).run(
+            timeout, max_states=budget, max_depth=depth)
         if "no_livelock" in properties:
             # a lasso is a property of all time: look for a cycle in the whole state graph
-            say("no_livelock: exploring the whole (clock-capped) state space for a cycle")
-            loops = Explorer(system, ["no_livelock"], None, unbounded=True,
-                             progress=say).run(timeout)
-            result.properties["no_livelock"] = loops.properties["no_livelock"]
+            left = timeout - (time.monotonic() - started)  # one budget for both explorations
+            if left <= 0.05:
+                result.properties["no_livelock"] = PropertyVerdict(
+                    "no_livelock", "unknown", None, "", detail="timeout before the search "
+                    "for a cycle could start")
+            else:
+                say("no_livelock: exploring the whole (clock-capped) state space for a cycle")
+                loops = Explorer(system, ["no_livelock"], None, unbounded=True,
+                                 progress=say).run(left, max_states=budget)
+                result.properties["no_livelock"] = loops.properties["no_livelock"]
+                result.stopped = result.stopped or loops.stopped
             result.properties = {p: result.properties[p] for p in properties}
         return result
     if engine == "z3":
@@ -104,7 +124,8 @@ PROVE_ENGINES = ("invariant", "explicit", "k-induction")
 
 
 def prove(system: RobotSystem, properties: Sequence[str], timeout: float = 300.0,
-          progress: Callable[[str], None] | None = None, engine: str = "invariant") -> BmcResult:
+          progress: Callable[[str], None] | None = None, engine: str = "invariant",
+          max_states: int | None = None) -> BmcResult:
     """Unbounded proof over the finite (clock-capped) state space.
 
     invariant (default): exhaustive exploration, then Z3 checks that the explored set
@@ -127,11 +148,13 @@ def prove(system: RobotSystem, properties: Sequence[str], timeout: float = 300.0
     if initial_branching(system) > EXPLICIT_BRANCHING_LIMIT:
         say(f"warning: about {initial_branching(system):.2g} choice combinations; "
             "the proof will likely run out of time")
+    budget = default_max_states(system) if max_states is None else max_states
     if engine == "invariant":
         from tamodel.engines.invariant import InvariantProof
 
-        return InvariantProof(system, properties, say).run(timeout)
-    return Explorer(system, properties, None, unbounded=True, progress=say).run(timeout)
+        return InvariantProof(system, properties, say).run(timeout, max_states=budget)
+    return Explorer(system, properties, None, unbounded=True, progress=say).run(
+        timeout, max_states=budget)
 
 
 __all__ = ["ENGINES", "PROVE_ENGINES", "check", "initial_branching", "prove"]

@@ -28,6 +28,10 @@ from tamodel.system import RobotSystem
 from tamodel.trace import Choice
 
 
+class _OutOfStates(Exception):
+    """The state budget (--max-states) is used up, inside an instant or between them."""
+
+
 @dataclass(frozen=True)
 class _Path:
     """Choices from the root, as a linked list (shared between branches)."""
@@ -42,6 +46,21 @@ class _Path:
             out.append(node.choice)
             node = node.parent
         return out[::-1]
+
+
+def default_max_states(system: RobotSystem) -> int:
+    """A state budget that keeps the explorer's memory near limits.STATE_MEMORY_BYTES.
+
+    A stored state is a key tuple (variables, clocks, locations, time) plus, while
+    it waits on the stack, its three lists: about 3 x 8 bytes per entry and some
+    object headers, measured at 24-40 KB per state with 50 robots (DESIGN-NOTES).
+    """
+    from tamodel.limits import STATE_MEMORY_BYTES
+
+    net = system.network
+    entries = (sum(v.size for v in net.variables) + sum(c.size for c in net.clocks)
+               + len(net.processes) + 1)
+    return max(1000, STATE_MEMORY_BYTES // (32 * entries + 400))
 
 
 def clock_cap(system: RobotSystem) -> int:
@@ -69,6 +88,7 @@ class Explorer:
         # for the invariant engine (tamodel.engines.invariant)
         self.collect_states = False
         self.deadline: float | None = None  # set by run()
+        self.max_states: int | None = None  # set by run(): one instant's branches count too
         self.states: set[tuple[int, ...]] = set()
 
     def key(self, s: State) -> tuple[object, ...]:
@@ -93,6 +113,8 @@ class Explorer:
             if self.deadline is not None and len(out) % 1024 == 0 and \
                     time.monotonic() > self.deadline:
                 raise OutOfTime
+            if self.max_states is not None and len(out) + len(work) > self.max_states:
+                raise _OutOfStates(len(out) + len(work))
             st, p = work.pop()
             for _ in range(MAX_EVENTS_PER_INSTANT):
                 nxt = cn.next_process(st)
@@ -107,6 +129,8 @@ class Explorer:
                     c = Choice(st.time, self.names[k], ce.edge.label,
                                dict(zip(ce.select_names, values, strict=True)))
                     work.append((cn.fire(st, ce, values), _Path(c, p)))
+                    if self.max_states is not None and len(out) + len(work) > self.max_states:
+                        raise _OutOfStates(len(out) + len(work))
                 ce, values = options[0]
                 p = _Path(Choice(st.time, self.names[k], ce.edge.label,
                                  dict(zip(ce.select_names, values, strict=True))), p)
@@ -137,6 +161,7 @@ class Explorer:
         t0 = time.monotonic()
         deadline = t0 + timeout if timeout else None
         self.deadline = deadline
+        self.max_states = max_states
         open_props = list(self.props)
         verdicts: dict[str, PropertyVerdict] = {}
         seen: set[tuple[object, ...]] = set()
@@ -150,6 +175,7 @@ class Explorer:
             self.states.add(self._flat(self.cn.initial()))
         depth = 0
         stopped = ""
+        counted = 0  # states when the budget ran out, one instant's open branches included
         truncated = False
         last = t0
         try:
@@ -185,6 +211,8 @@ class Explorer:
                     if key in seen:
                         continue
                     seen.add(key)
+                    if max_states is not None and len(seen) > max_states:
+                        raise _OutOfStates(len(seen))
                     if keep:
                         self.states.add(self._flat(nxt))
                     if max_depth is not None and k + 1 >= max_depth:
@@ -199,9 +227,10 @@ class Explorer:
                 if deadline is not None and now > deadline:
                     stopped = "timeout"
                     break
-                if max_states is not None and len(seen) > max_states:
-                    stopped = "state limit"
-                    break
+        except _OutOfStates as full:
+            # the count includes one instant's branches, which are states not yet stored
+            stopped = f"state budget (--max-states {max_states}) reached"
+            counted = max(len(seen), full.args[0])
         except KeyboardInterrupt:
             stopped = "interrupted"
         except OutOfTime:
@@ -237,11 +266,12 @@ class Explorer:
             else:
                 verdicts[name] = PropertyVerdict(name, "unknown", depth, "depth",
                                                  detail=f"{stopped or 'stopped'} after "
-                                                 f"{len(seen)} states, depth {depth}")
+                                                 f"{max(counted, len(seen))} states, "
+                                                 f"depth {depth}")
         return BmcResult({p: verdicts[p] for p in self.props}, depth, self.horizon,
                          covered and not truncated,
                          "explicit", 0, 0.0, time.monotonic() - t0, stopped,
-                         {"states": len(seen)})
+                         {"states": max(counted, len(seen))})
 
 
 def _cycle(graph: dict[tuple[object, ...], list[tuple[object, ...]]]) -> tuple[object, ...] | None:

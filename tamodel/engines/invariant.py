@@ -51,7 +51,7 @@ class InvariantProof(FreshQueries):
         self.props = list(properties)
         self.progress = progress or (lambda _m: None)
 
-    def run(self, timeout: float | None = None) -> BmcResult:
+    def run(self, timeout: float | None = None, max_states: int | None = None) -> BmcResult:
         """Explore; certify the safety properties in z3; the others keep the explorer's verdict.
 
         (no_livelock and all_reach are not safety properties: the explorer decides them
@@ -62,7 +62,7 @@ class InvariantProof(FreshQueries):
         explorer = Explorer(self.system, self.props, None, unbounded=True,
                             progress=self.progress)
         explorer.collect_states = True
-        explored = explorer.run(timeout)
+        explored = explorer.run(timeout, max_states=max_states)
         states = explorer.states
         verdicts = dict(explored.properties)
         todo = [p for p in self.props if p in PROVABLE and verdicts[p].verdict == "proved"]
