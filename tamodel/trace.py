@@ -10,10 +10,11 @@ that the same steps come out.
 
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 from tamodel.errors import InputError
 from tamodel.files import write_atomic
@@ -94,10 +95,17 @@ class Trace:
         }
 
     def write(self, path: Path) -> None:
-        """Write atomically: a reader never sees half a trace."""
-        data = (json.dumps(self.to_json(), indent=1) + "\n").encode()
+        """Write atomically (a reader never sees half a trace), streamed: a 50-robot trace
+        is 170 MB of JSON, and building it as one string first took 1.2 GB."""
+        def dump(out: BinaryIO) -> None:
+            text = io.TextIOWrapper(out, encoding="utf-8", newline="\n")
+            json.dump(self.to_json(), text, indent=1)
+            text.write("\n")
+            text.flush()
+            text.detach()  # the caller closes `out`
+
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(path, lambda out: out.write(data), "trace")
+        write_atomic(path, dump, "trace")
 
 
 def load_trace(path: Path) -> Trace:

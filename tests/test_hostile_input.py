@@ -77,7 +77,8 @@ def test_clock_sized_numbers(tmp_path: Path) -> None:
     line = error("bmc", scenario(tmp_path, laser="rate: 1000000000000000000000000000000, "
                                  "phase: any"))
     assert "laser.rate" in line and str(limits.MAX_DURATION_MS) in line
-    assert "defaults.tolerance" in error("check", scenario(tmp_path, defaults="tolerance: 1e308"))
+    line = error("check", scenario(tmp_path, defaults="tolerance: 1.0e+308"))
+    assert "defaults.tolerance" in line and "larger than the map" in line
     path = scenario(tmp_path, extra="check: {horizon: 10000000000000}\n")
     assert "check.horizon" in error("simulate", path)
 
