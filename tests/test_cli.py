@@ -405,7 +405,7 @@ def test_prove_stops_at_the_timeout_inside_one_wide_instant(tmp_path: Path) -> N
     exploration must stop inside it (it ran on for over 10 minutes before)."""
     started = time.monotonic()
     result = tamodel("prove", "scenarios/thesis-nonworking-noisy.yaml", "--timeout", "8",
-                     "--json", "--out", tmp_path)
+                     "--max-states", "100000000", "--json", "--out", tmp_path)
     data = ok_json(result, code=3)
     assert data["stopped"] == "timeout"
     assert {v["verdict"] for v in data["properties"].values()} == {"unknown"}
