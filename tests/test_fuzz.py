@@ -39,14 +39,19 @@ FUZZ = settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database
                 suppress_health_check=list(HealthCheck))
 WORK = Path(tempfile.mkdtemp(prefix="tamodel-fuzz-"))
 TRIED: dict[str, int] = {}
+CODES: dict[str, int] = {}  # exit codes seen, per target: how deep the mutations get
+_target = [""]
 
 
 def count(target: str) -> None:
     TRIED[target] = TRIED.get(target, 0) + 1
+    _target[0] = target
 
 
 def settled(r: Result, codes: tuple[int, ...]) -> None:
     """An exit code from `codes`, no traceback, and one error line when it is bad input."""
+    key = f"{_target[0]}: exit {r.code}"
+    CODES[key] = CODES.get(key, 0) + 1
     assert r.traceback is None, r.traceback
     assert "Traceback" not in r.stderr, r.stderr[-3000:]
     assert r.code in codes, (r.code, r.stdout[-1000:], r.stderr[-2000:])
@@ -391,6 +396,7 @@ def report() -> Any:
     """Print the examples tried per target (pytest -s shows them; the report quotes them)."""
     yield
     print("\nfuzz examples tried:", json.dumps(TRIED, sort_keys=True))
+    print("exit codes:", json.dumps(CODES, sort_keys=True))
 
 
 def test_free_cells_match_the_room() -> None:
