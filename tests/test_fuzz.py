@@ -20,6 +20,7 @@ import json
 import math
 import os
 import re
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -397,6 +398,7 @@ def report() -> Any:
     yield
     print("\nfuzz examples tried:", json.dumps(TRIED, sort_keys=True))
     print("exit codes:", json.dumps(CODES, sort_keys=True))
+    shutil.rmtree(WORK, ignore_errors=True)
 
 
 def test_free_cells_match_the_room() -> None:
