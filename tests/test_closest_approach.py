@@ -77,7 +77,7 @@ def test_negative_time_is_rejected() -> None:
 def test_collision_report_names_contact_and_closest_approach() -> None:
     """A noisy thesis collision (seed 1): the contact is at the limit, the moves go closer."""
     sc = load_scenario(SCENARIOS / "thesis-working-noisy.yaml")
-    run = Interpreter(build_system(sc)).run(RandomChooser(1))
+    run = Interpreter(build_system(sc).model).run(RandomChooser(1))
     hits = [v for v in run.violations if v.property == "no_collision"]
     assert hits
     v = hits[0]

@@ -96,7 +96,7 @@ def test_scenarios_are_bundled() -> None:
 def test_bundled_scenario_loads_with_free_reachable_endpoints(path: Path) -> None:
     s = load_scenario(path)
     assert s.name == path.stem
-    assert "/work/shared" not in path.read_text(encoding="utf-8")
+    assert "/work/" not in path.read_text(encoding="utf-8")  # no developer-machine paths
     assert occupied_endpoints(s) == []
     assert len({r.start for r in s.robots}) == len(s.robots)
     assert len({r.goal for r in s.robots}) == len(s.robots)
@@ -434,7 +434,8 @@ def test_map_errors_come_through_from_the_map_loader(tmp_path: Path) -> None:
 def test_from_scen_count_beyond_the_file(tmp_path: Path) -> None:
     path = _write(tmp_path, (
         f"map: {{file: {ROOT / 'maps' / 'random-32-32-10.map'}, resolution: 0.5}}\n"
-        f"robots: {{from_scen: {ROOT / 'maps' / 'random-32-32-10-random-1.scen'}, count: 462}}\n"
+        f"robots: {{from_scen: {ROOT / 'maps' / 'random-32-32-10-random-1.scen'}, "
+        "first: 300, count: 162}\n"
     ))
     err = _error(path)
     assert err.key == "robots.count" and "461" in err.problem

@@ -15,10 +15,11 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 
 from tamodel.engines.bmc import Bmc
-from tamodel.engines.explicit import Explorer
+from tamodel.engines.explicit import Explorer, default_max_states
 from tamodel.engines.results import CheckResult, PropertyVerdict
 from tamodel.engines.search import RandomSearch
 from tamodel.model.model import Model
@@ -29,21 +30,36 @@ EXPLICIT_BRANCHING_LIMIT = 1e5
 
 def check(model: Model, properties: Sequence[str], engine: str = "auto",
           timeout: float = 120.0, depth: int | None = None, horizon: int | None = None,
-          progress: Callable[[str], None] | None = None) -> CheckResult:
-    """Bounded check of `properties` up to the horizon with the chosen engine(s)."""
+          progress: Callable[[str], None] | None = None,
+          max_states: int | None = None) -> CheckResult:
+    """Bounded check of `properties` up to the horizon with the chosen engine(s).
+
+    `max_states` bounds the explicit engine's memory (default: default_max_states);
+    `timeout` is shared by everything this runs.
+    """
+    started = time.monotonic()
     say = progress or (lambda _m: None)
     horizon = model.horizon if horizon is None else horizon
     if engine == "explicit" or (engine == "auto"
                                 and model.choice_size <= EXPLICIT_BRANCHING_LIMIT):
         say(f"explicit exploration of every choice up to {horizon} ms")
         bounded = [p for p in properties if p != "no_livelock"]
-        result = Explorer(model, bounded, horizon, progress=say).check_until(depth, timeout)
+        budget = default_max_states(model) if max_states is None else max_states
+        result = Explorer(model, bounded, horizon, progress=say).check_until(
+            depth, timeout, max_states=budget)
         if "no_livelock" in properties:
             # a lasso is a property of all time: look for a cycle in the whole state graph
-            say("no_livelock: exploring the whole (clock-capped) state space for a cycle")
-            loops = Explorer(model, ["no_livelock"], None, unbounded=True,
-                             progress=say).check_until(None, timeout)
-            result.properties["no_livelock"] = loops.properties["no_livelock"]
+            left = timeout - (time.monotonic() - started)  # one budget for both explorations
+            if left <= 0.05:
+                result.properties["no_livelock"] = PropertyVerdict(
+                    "no_livelock", "unknown", None, "", detail="timeout before the search "
+                    "for a cycle could start")
+            else:
+                say("no_livelock: exploring the whole (clock-capped) state space for a cycle")
+                loops = Explorer(model, ["no_livelock"], None, unbounded=True,
+                                 progress=say).check_until(None, left, max_states=budget)
+                result.properties["no_livelock"] = loops.properties["no_livelock"]
+                result.stopped = result.stopped or loops.stopped
             result.properties = {p: result.properties[p] for p in properties}
         return result
     if engine == "z3":
@@ -65,7 +81,8 @@ PROVE_ENGINES = ("invariant", "explicit", "k-induction")
 
 
 def prove(model: Model, properties: Sequence[str], timeout: float = 300.0,
-          progress: Callable[[str], None] | None = None, engine: str = "invariant") -> CheckResult:
+          progress: Callable[[str], None] | None = None, engine: str = "invariant",
+          max_states: int | None = None) -> CheckResult:
     """Unbounded proof over the finite (clock-capped) state space.
 
     invariant (default): exhaustive exploration, then Z3 checks that the explored set
@@ -88,12 +105,14 @@ def prove(model: Model, properties: Sequence[str], timeout: float = 300.0,
     if model.choice_size > EXPLICIT_BRANCHING_LIMIT:
         say(f"warning: about {model.choice_size:.2g} choice combinations; "
             "the proof will likely run out of time")
+    budget = default_max_states(model) if max_states is None else max_states
     if engine == "invariant":
         from tamodel.engines.invariant import InvariantProof
 
-        return InvariantProof(model, properties, say).check_until(None, timeout)
-    return Explorer(model, properties, None, unbounded=True, progress=say).check_until(None,
-                                                                                       timeout)
+        return InvariantProof(model, properties, say).check_until(None, timeout,
+                                                                  max_states=budget)
+    return Explorer(model, properties, None, unbounded=True, progress=say).check_until(
+        None, timeout, max_states=budget)
 
 
 __all__ = ["ENGINES", "PROVE_ENGINES", "check", "prove"]

@@ -28,6 +28,10 @@ from tamodel.properties import Violation, checker_of
 from tamodel.trace import Choice
 
 
+class _OutOfStates(Exception):
+    """The state budget (--max-states) is used up, inside an instant or between them."""
+
+
 @dataclass(frozen=True)
 class _Path:
     """Choices from the root, as a linked list (shared between branches)."""
@@ -42,6 +46,21 @@ class _Path:
             out.append(node.choice)
             node = node.parent
         return out[::-1]
+
+
+def default_max_states(model: Model) -> int:
+    """A state budget that keeps the explorer's memory near limits.STATE_MEMORY_BYTES.
+
+    A stored state is a key tuple (variables, clocks, locations, time) plus, while
+    it waits on the stack, its three lists: about 3 x 8 bytes per entry and some
+    object headers, measured at 24-40 KB per state with 50 robots (DESIGN-NOTES).
+    """
+    from tamodel.limits import STATE_MEMORY_BYTES
+
+    net = model.network
+    entries = (sum(v.size for v in net.variables) + sum(c.size for c in net.clocks)
+               + len(net.processes) + 1)
+    return max(1000, STATE_MEMORY_BYTES // (32 * entries + 400))
 
 
 def clock_cap(model: Model) -> int:
@@ -68,6 +87,7 @@ class Explorer:
         # for the invariant engine (tamodel.engines.invariant)
         self.collect_states = False
         self.deadline: float | None = None  # set by run()
+        self.max_states: int | None = None  # set by run(): one instant's branches count too
         self.states: set[tuple[int, ...]] = set()
 
     def key(self, s: State) -> tuple[object, ...]:
@@ -84,7 +104,16 @@ class Explorer:
     def instant(self, s: State, path: _Path | None) -> list[tuple[State, _Path | None]]:
         """Every way the events due now can fire (a branch per select binding)."""
         out: list[tuple[State, _Path | None]] = []
-        for end, log in self.cn.instant(s, _every_option):
+        opened = 1  # branches of this instant so far (each ends in `out` or is pending)
+
+        def every_option(_s: State, _k: int, options: Options) -> range:
+            nonlocal opened
+            opened += len(options) - 1
+            if self.max_states is not None and opened > self.max_states:
+                raise _OutOfStates(opened)
+            return range(len(options))
+
+        for end, log in self.cn.instant(s, every_option):
             # one instant can have 10^5 branches (every phase vector): look at the clock
             if self.deadline is not None and len(out) % 1024 == 0 and \
                     time.monotonic() > self.deadline:
@@ -120,6 +149,7 @@ class Explorer:
         t0 = time.monotonic()
         deadline = t0 + timeout if timeout else None
         self.deadline = deadline
+        self.max_states = max_states
         open_props = list(self.props)
         verdicts: dict[str, PropertyVerdict] = {}
         seen: set[tuple[object, ...]] = set()
@@ -133,6 +163,7 @@ class Explorer:
             self.states.add(self._flat(self.cn.initial()))
         depth = 0
         stopped = ""
+        counted = 0  # states when the budget ran out, one instant's open branches included
         truncated = False
         last = t0
         try:
@@ -168,6 +199,8 @@ class Explorer:
                     if key in seen:
                         continue
                     seen.add(key)
+                    if max_states is not None and len(seen) > max_states:
+                        raise _OutOfStates(len(seen))
                     if keep:
                         self.states.add(self._flat(nxt))
                     if max_depth is not None and k + 1 >= max_depth:
@@ -182,9 +215,10 @@ class Explorer:
                 if deadline is not None and now > deadline:
                     stopped = "timeout"
                     break
-                if max_states is not None and len(seen) > max_states:
-                    stopped = "state limit"
-                    break
+        except _OutOfStates as full:
+            # the count includes one instant's branches, which are states not yet stored
+            stopped = f"state budget (--max-states {max_states}) reached"
+            counted = max(len(seen), full.args[0])
         except KeyboardInterrupt:
             stopped = "interrupted"
         except OutOfTime:
@@ -220,15 +254,12 @@ class Explorer:
             else:
                 verdicts[name] = PropertyVerdict(name, "unknown", depth, "depth",
                                                  detail=f"{stopped or 'stopped'} after "
-                                                 f"{len(seen)} states, depth {depth}")
+                                                 f"{max(counted, len(seen))} states, "
+                                                 f"depth {depth}")
         return CheckResult({p: verdicts[p] for p in self.props}, depth, self.horizon,
                          covered and not truncated,
                          "explicit", 0, 0.0, time.monotonic() - t0, stopped,
-                         {"states": len(seen)})
-
-
-def _every_option(_s: State, _k: int, options: Options) -> range:
-    return range(len(options))
+                         {"states": max(counted, len(seen))})
 
 
 def _cycle(graph: dict[tuple[object, ...], list[tuple[object, ...]]]) -> tuple[object, ...] | None:

@@ -52,7 +52,8 @@ class InvariantProof(FreshQueries):
         self.props = list(properties)
         self.progress = progress or (lambda _m: None)
 
-    def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
+    def check_until(self, bound: int | None = None, timeout: float | None = None,
+                    max_states: int | None = None) -> CheckResult:
         """Explore every reachable state (`bound` does not apply); certify the safety
         properties in z3; the others keep the explorer's verdict.
 
@@ -64,7 +65,7 @@ class InvariantProof(FreshQueries):
         explorer = Explorer(self.model, self.props, None, unbounded=True,
                             progress=self.progress)
         explorer.collect_states = True
-        explored = explorer.check_until(None, timeout)
+        explored = explorer.check_until(None, timeout, max_states=max_states)
         states = explorer.states
         verdicts = dict(explored.properties)
         todo = [p for p in self.props if p in PROVABLE and verdicts[p].verdict == "proved"]

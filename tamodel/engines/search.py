@@ -38,20 +38,25 @@ def _search(model: Model, properties: Sequence[str], horizon: int,
     interp = Interpreter(model)
     found: dict[str, PropertyVerdict] = {}
     seed = 0
-    while time.monotonic() - t0 < budget_s and len(found) < len(properties):
-        run = interp.run(RandomChooser(seed), horizon, record_steps=False,
-                         stop_on=[p for p in properties if p not in found])
-        for v in run.violations:
-            if v.property in properties and v.property not in found:
-                verdict = replay_counterexample(model, v.property, len(run.trace.choices),
-                                                run.trace.choices, horizon, "search")
-                verdict.detail += f" (random search, seed {seed})"
-                found[v.property] = verdict
-                progress(f"search: {v.property} violated in the run of seed {seed}")
-        seed += 1
+    stopped = ""
+    try:
+        while time.monotonic() - t0 < budget_s and len(found) < len(properties):
+            run = interp.run(RandomChooser(seed), horizon, record_steps=False,
+                             stop_on=[p for p in properties if p not in found])
+            for v in run.violations:
+                if v.property in properties and v.property not in found:
+                    verdict = replay_counterexample(model, v.property, len(run.trace.choices),
+                                                    run.trace.choices, horizon, "search")
+                    verdict.detail += f" (random search, seed {seed})"
+                    found[v.property] = verdict
+                    progress(f"search: {v.property} violated in the run of seed {seed}")
+            seed += 1
+    except KeyboardInterrupt:  # Ctrl-C: keep what was found, the rest is unknown
+        stopped = "interrupted"
     open_props = {p: PropertyVerdict(p, "unknown", None, "",
-                                     detail=f"no violation in {seed} random runs")
+                                     detail=f"{stopped + ': ' if stopped else ''}"
+                                     f"no violation in {seed} random runs")
                   for p in properties if p not in found}
     verdicts = {**open_props, **found}
     return CheckResult({p: verdicts[p] for p in properties}, 0, horizon, False, "search",
-                     elapsed_s=time.monotonic() - t0, stats={"runs": seed})
+                       elapsed_s=time.monotonic() - t0, stopped=stopped, stats={"runs": seed})
