@@ -1,101 +1,26 @@
-"""The `tamodel` command line: parse arguments, run one job, print, choose the exit code.
-
-Exit codes (DESIGN §10): 0 every property holds, 1 a property is violated, 2 bad
-input or usage, 3 unknown (timeout or limit). Bad input arrives here as an
-InputError and is printed as one line on stderr — never a traceback.
-"""
+"""The commands that explain a scenario: map, check, plan, simulate."""
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from tamodel.cli.common import (
+    EXIT_INPUT,
+    EXIT_OK,
+    EXIT_VIOLATED,
+    check_outputs,
+    emit,
+    load_checked_scenario,
+    progress,
+)
 from tamodel.errors import InputError
-from tamodel.files import check_output
-from tamodel.limits import MAX_HORIZON_MS, MAX_TIMEOUT_S
-from tamodel.scenario import Scenario
-
-EXIT_OK, EXIT_VIOLATED, EXIT_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
 
 
-def progress(msg: str) -> None:
-    """Progress lines for long work go to stderr so --json output stays clean."""
-    print(f"tamodel: {msg}", file=sys.stderr, flush=True)
-
-
-def emit(args: argparse.Namespace, data: dict[str, Any], text: Callable[[], str]) -> None:
-    """Print the result; a reader that went away (`| head`) must not change the exit code."""
-    out = json.dumps(data, indent=2) if getattr(args, "json", False) else text()
-    try:
-        print(out, flush=True)
-    except BrokenPipeError:
-        # later flushes (at interpreter exit) would raise again: point stdout at devnull
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-
-
-def positive_float(text: str) -> float:
-    """argparse type for seconds: a timeout of 0 or less is a usage error, not 'no limit'."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0:  # also rejects nan
-        raise argparse.ArgumentTypeError(f"must be > 0, found {text}")
-    if not value <= MAX_TIMEOUT_S:  # inf is not a timeout: the engines need a deadline
-        raise argparse.ArgumentTypeError(f"must be at most {MAX_TIMEOUT_S:g} s, found {text}")
-    return value
-
-
-def positive_int(text: str) -> int:
-    """argparse type for depths and horizons (steps, ms): at least 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 1 <= value <= MAX_HORIZON_MS:
-        raise argparse.ArgumentTypeError(f"must be 1..{MAX_HORIZON_MS}, found {value}")
-    return value
-
-
-def check_outputs(args: argparse.Namespace, files: Sequence[str] = ("png", "gif", "trace"),
-                  directory: str | None = None) -> None:
-    """Refuse unusable output paths before any work, so a failure writes nothing at all.
-
-    Checked up front because the outputs are written one after another: a picture that
-    cannot be written after the trace was would leave half the results behind.
-    """
-    for name in files:
-        value = getattr(args, name, None)
-        if value:
-            check_output(Path(value), f"--{name}", make_parents=name == "trace")
-    value = getattr(args, directory, None) if directory else None
-    if value:
-        check_output(Path(value), f"--{directory}", directory=True)
-
-
-def load_checked_scenario(path: Path) -> Scenario:
-    """Load a scenario and stop at the first blocked or unreachable start/goal.
-
-    Without this, model building fails later with a message that names neither the
-    file nor the robots[i] key; `tamodel check` reports the same errors.
-    """
-    from tamodel.checks import check_endpoints
-    from tamodel.scenario_loader import load_scenario
-
-    sc = load_scenario(path)
-    errors, _ = check_endpoints(sc)
-    if errors:
-        raise errors[0]
-    return sc
-
-
-# -- map --------------------------------------------------------------------------
 def cmd_map(args: argparse.Namespace) -> int:
     from tamodel.gridmap import load_map, map_summary
 
@@ -298,84 +223,3 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return EXIT_VIOLATED
     verdict_codes = [p["verdict"] for p in run.trace.properties.values()]
     return EXIT_VIOLATED if "violated" in verdict_codes else EXIT_OK
-
-
-# -- parser -----------------------------------------------------------------------
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="tamodel",
-        description="Verify fleets of mobile robots on occupancy-grid maps.",
-    )
-    sub = p.add_subparsers(dest="command", required=True)
-
-    m = sub.add_parser("map", help="decode a map and print its size and cell counts")
-    m.add_argument("file")
-    m.add_argument("--resolution", type=float, default=None,
-                   help="metres per cell for a MovingAI .map (default 1.0)")
-    m.add_argument("--png", help="write a picture of the map")
-    m.add_argument("--json", action="store_true")
-    m.set_defaults(func=cmd_map)
-
-    c = sub.add_parser("check", help="validate a scenario, print routes and timings")
-    c.add_argument("scenario")
-    c.add_argument("--json", action="store_true")
-    c.set_defaults(func=cmd_check)
-
-    pl = sub.add_parser("plan", help="draw the map, inflated cells and every robot's route")
-    pl.add_argument("scenario")
-    pl.add_argument("--png", required=True)
-    pl.add_argument("--compare", choices=("astar", "study"), default=None,
-                    help="draw this planner's routes in a second panel beside the scenario's")
-    pl.add_argument("--json", action="store_true")
-    pl.set_defaults(func=cmd_plan)
-
-    s = sub.add_parser("simulate", help="one concrete run of the model")
-    s.add_argument("scenario")
-    s.add_argument("--seed", type=int, default=0, help="seed for the random choices")
-    s.add_argument("--choices", help="take the choices from this trace file (no checking)")
-    s.add_argument("--replay", help="re-run this trace and check it is reproduced")
-    s.add_argument("--horizon", type=positive_int, default=None,
-                   help="ms (default: the scenario's)")
-    s.add_argument("--trace", help="write the run's trace (JSON) here")
-    s.add_argument("--png", help="picture of the run")
-    s.add_argument("--gif", help="animation of the run")
-    s.add_argument("--json", action="store_true")
-    s.set_defaults(func=cmd_simulate)
-
-    from tamodel.verify_cli import add_commands
-
-    add_commands(sub)
-    return p
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
-    try:
-        code: int = args.func(args)
-    except InputError as e:
-        print(f"tamodel: error: {e.message()}", file=sys.stderr)
-        return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("tamodel: interrupted", file=sys.stderr)
-        return EXIT_UNKNOWN
-    return code
-
-
-def run_and_exit() -> None:
-    """The program's entry point: main(), then exit without tearing the heap down.
-
-    After a z3 run, freeing millions of solver terms one reference at a time took
-    longer than the run's last minute (results printed at 29 s, exit at 52 s); the
-    output is complete and flushed by then, so skip interpreter teardown.
-    """
-    code = main()
-    try:
-        sys.stdout.flush()
-        sys.stderr.flush()
-    except (BrokenPipeError, ValueError):
-        pass
-    os._exit(code)
-
-
-if __name__ == "__main__":
-    run_and_exit()

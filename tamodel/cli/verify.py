@@ -1,7 +1,7 @@
 """`tamodel bmc` and `tamodel prove`: run the engines, write traces and pictures, report.
 
-Kept apart from cli.py so the parser stays a table of commands and this file holds
-what a verification run prints.
+The parser (tamodel/cli/__init__.py) stays a table of commands; this room holds what
+a verification run prints.
 """
 
 from __future__ import annotations
@@ -12,14 +12,26 @@ import time
 from pathlib import Path
 from typing import Any
 
+from tamodel.cli.common import (
+    EXIT_OK,
+    EXIT_UNKNOWN,
+    EXIT_VIOLATED,
+    check_outputs,
+    emit,
+    load_checked_scenario,
+    positive_float,
+    positive_int,
+    progress,
+)
 from tamodel.engines.dispatch import ENGINES, PROVE_ENGINES, check, prove
 from tamodel.engines.results import CheckResult, EngineError
 from tamodel.errors import InputError
+from tamodel.run_report import collision_text
 from tamodel.scenario import PROPERTIES
+from tamodel.trace_view import TraceView
 
 
 def _setup(args: argparse.Namespace) -> tuple[Any, list[str]]:
-    from tamodel.cli import check_outputs, load_checked_scenario, progress
     from tamodel.system import build_system
 
     check_outputs(args, ("png", "gif"), directory="out")
@@ -64,8 +76,6 @@ def _write_outputs(args: argparse.Namespace, system: Any, result: CheckResult) -
 
 
 def _report(args: argparse.Namespace, system: Any, result: CheckResult, what: str) -> int:
-    from tamodel.cli import EXIT_OK, EXIT_UNKNOWN, EXIT_VIOLATED, emit
-
     traces = _write_outputs(args, system, result)
     props: dict[str, Any] = {}
     for name, v in result.properties.items():
@@ -110,15 +120,11 @@ def _report(args: argparse.Namespace, system: Any, result: CheckResult, what: st
             else:
                 line += f" {v.detail}"
             lines.append(line)
-        for v in result.properties.values():
-            if v.verdict == "violated" and v.run is not None:
-                for viol in v.run.trace.violations:
-                    if viol["property"] == v.name and v.name == "no_collision":
-                        lines.append(f"  collision: {' & '.join(viol['robots'])}, "
-                                     f"{viol.get('kind')}, from cells "
-                                     + ", ".join(f"({c[0]},{c[1]})" for c in viol["cells"])
-                                     + f", centres {viol.get('distance_m')} m apart at "
-                                     f"{viol.get('exact_time_ms')} ms")
+        hit = result.witness("no_collision") if "no_collision" in result.properties else None
+        if hit is not None:  # the report reads the typed trace view, like the pictures
+            contact = TraceView.of(hit.trace, system.scenario.robots).collision
+            if contact is not None:
+                lines.append(f"  {collision_text(contact)}")
         if result.stopped:
             lines.append(f"  stopped: {result.stopped}")
         return "\n".join(lines)
@@ -142,8 +148,6 @@ def _budget(args: argparse.Namespace, started: float) -> float:
 
 
 def cmd_bmc(args: argparse.Namespace) -> int:
-    from tamodel.cli import progress
-
     started = time.monotonic()
     args.deadline = started + float(args.timeout) - 0.5
     system, props = _setup(args)
@@ -158,8 +162,6 @@ def cmd_bmc(args: argparse.Namespace) -> int:
 
 
 def cmd_prove(args: argparse.Namespace) -> int:
-    from tamodel.cli import progress
-
     started = time.monotonic()
     args.deadline = started + float(args.timeout) - 0.5
     system, props = _setup(args)
@@ -173,8 +175,6 @@ def cmd_prove(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any) -> None:
-    from tamodel.cli import positive_float, positive_int
-
     b = sub.add_parser("bmc", help="bounded model checking of the scenario's properties")
     b.add_argument("scenario")
     b.add_argument("--depth", type=positive_int, default=None,
