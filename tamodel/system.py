@@ -18,6 +18,7 @@ constant tables, so the same network prints to UPPAAL and Promela and encodes in
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -72,6 +73,7 @@ from tamodel.model.network import (
 from tamodel.planning import route_time_ms, study_setup
 from tamodel.routes import RobotGeometry, RouteTree, build_route_trees
 from tamodel.scenario import PROPERTIES, RobotSpec, Scenario
+from tamodel.scenario_loader import scenario_digest
 
 MOVER, SCANNER, CONTROLLER = "Mover", "Scanner", "Controller"
 MODES = ("INIT", "READY", "MOVING", "WAITING", "BACKING", "DONE", "STUCK")
@@ -194,8 +196,32 @@ def _goal_table(sc: Scenario) -> tuple[int, ...]:
     return tuple(table)
 
 
+# models built in this process, by scenario file and content (most recent last)
+_BUILT: OrderedDict[tuple[str, str], RobotSystem] = OrderedDict()
+BUILD_CACHE_SIZE = 16
+
+
 def build_system(sc: Scenario) -> RobotSystem:
-    """Plan every route tree and build the network for a validated scenario."""
+    """Plan every route tree and build the model for a validated scenario.
+
+    Built once per scenario content in a process: the model is immutable, so a command
+    that needs it twice, or a test suite that runs many commands in-process, shares one
+    build. The key is the digest of the resolved values and the map, computed afresh (a
+    scenario changed with dataclasses.replace is another scenario).
+    """
+    key = (str(sc.path), scenario_digest(sc))
+    hit = _BUILT.get(key)
+    if hit is not None:
+        _BUILT.move_to_end(key)
+        return hit
+    system = _build(sc)
+    _BUILT[key] = system
+    while len(_BUILT) > BUILD_CACHE_SIZE:
+        _BUILT.popitem(last=False)
+    return system
+
+
+def _build(sc: Scenario) -> RobotSystem:
     res = sc.map.resolution
     robots = sc.robots
     n = len(robots)

@@ -1,6 +1,8 @@
 """End-to-end tests of the `tamodel` command line (DESIGN §10).
 
-Every test runs the real program in a subprocess, as a user or a script would, and
+The commands run in-process (`tamodel.cli.main`, tests/inprocess.py: the same code a
+shell runs, without an interpreter start per call); a few run the real program in a
+subprocess, to pin what a shell sees (exit codes, a closed stdout). Every test
 asserts on the exit code (0 holds, 1 violated, 2 bad input/usage, 3 unknown), the
 `--json` keys scripts rely on, and stderr. Bad input must give one clear line naming
 the file and key, exit 2, no traceback and no half-written outputs. Expected values
@@ -9,15 +11,18 @@ come from the real map files, the nav2 map-server oracle and the scenario commen
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import inprocess
 import pytest
 from PIL import Image
 
@@ -28,21 +33,38 @@ MAPF = DATA / "mapf"
 SMALL12 = REPO / "maps" / "small12.yaml"
 
 
-def tamodel(*args: str | Path, cwd: Path = REPO,
-            timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    """Run `python -m tamodel ARGS` and capture everything."""
-    return subprocess.run([sys.executable, "-m", "tamodel", *map(str, args)], cwd=cwd,
+@dataclass(frozen=True)
+class Finished:
+    """What a test reads of a finished command, in-process or not."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def tamodel(*args: str | Path, cwd: Path = REPO, timeout: float = 120) -> Finished:
+    """`tamodel ARGS` in this process (from `cwd`); an exception escaping main() fails."""
+    with contextlib.chdir(cwd):
+        done = inprocess.run(*args, hang_s=int(timeout))
+    assert done.traceback is None, done.traceback
+    return Finished(done.code, done.stdout, done.stderr)
+
+
+def tamodel_process(*args: str | Path, cwd: Path = REPO, timeout: float = 120) -> Finished:
+    """Run the real program, `python -m tamodel ARGS`, and capture everything."""
+    done = subprocess.run([sys.executable, "-m", "tamodel", *map(str, args)], cwd=cwd,
                           capture_output=True, text=True, timeout=timeout, check=False)
+    return Finished(done.returncode, done.stdout, done.stderr)
 
 
-def ok_json(result: subprocess.CompletedProcess[str], code: int = 0) -> Any:
+def ok_json(result: Finished, code: int = 0) -> Any:
     """The stdout JSON of a run that must end with `code` and never show a traceback."""
     assert "Traceback" not in result.stderr, result.stderr
     assert result.returncode == code, (result.returncode, result.stdout, result.stderr)
     return json.loads(result.stdout)
 
 
-def error_line(result: subprocess.CompletedProcess[str], *names: str | Path) -> str:
+def error_line(result: Finished, *names: str | Path) -> str:
     """Assert exit 2, no traceback, exactly one error line on stderr naming every `names`."""
     assert "Traceback" not in result.stderr, result.stderr
     assert result.returncode == 2, (result.returncode, result.stdout, result.stderr)
@@ -179,7 +201,8 @@ def test_plan_writes_png(tmp_path: Path) -> None:
 
 # -- 4. bad input --------------------------------------------------------------------------
 def test_missing_scenario(tmp_path: Path) -> None:
-    error_line(tamodel("check", tmp_path / "nope.yaml"), tmp_path / "nope.yaml", "not found")
+    error_line(tamodel_process("check", tmp_path / "nope.yaml"), tmp_path / "nope.yaml",
+               "not found")
 
 
 def test_unreadable_scenario(tmp_path: Path) -> None:
@@ -253,7 +276,7 @@ def test_unknown_top_level_key_did_you_mean(tmp_path: Path) -> None:
 
 
 def test_bmc_unknown_property_is_usage_error(tmp_path: Path) -> None:
-    result = tamodel("bmc", "scenarios/small-merge.yaml", "--property", "no_crash",
+    result = tamodel_process("bmc", "scenarios/small-merge.yaml", "--property", "no_crash",
                      "--out", tmp_path)
     error_line(result, "--property", "no_crash")
     assert result.stderr.startswith("usage:")
@@ -392,8 +415,9 @@ def test_prove_merge2(tmp_path: Path) -> None:
 # -- 8. timeout ----------------------------------------------------------------------------
 def test_timeout_is_unknown_verdict(tmp_path: Path) -> None:
     """A run out of time is verdict `unknown`, exit 3, and stops close to the limit."""
-    result = tamodel("bmc", "scenarios/thesis-working-noisy.yaml", "--engine", "z3",
-                     "--timeout", "3", "--property", "no_stuck", "--json", "--out", tmp_path)
+    result = tamodel_process("bmc", "scenarios/thesis-working-noisy.yaml", "--engine", "z3",
+                             "--timeout", "3", "--property", "no_stuck", "--json", "--out",
+                             tmp_path)
     data = ok_json(result, code=3)
     assert data["properties"]["no_stuck"]["verdict"] == "unknown"
     assert data["stopped"] == "timeout"

@@ -6,6 +6,7 @@ import random
 from fractions import Fraction
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tamodel.properties import Motion, motions_closest_approach
@@ -27,6 +28,18 @@ def at(m: Motion, t: Fraction) -> tuple[Fraction, Fraction]:
 def dist2(a: Motion, b: Motion, t: Fraction) -> Fraction:
     (ax, ay), (bx, by) = at(a, t), at(b, t)
     return (ax - bx) ** 2 + (ay - by) ** 2
+
+
+def _float_dist2(a: Motion, b: Motion, ts: np.ndarray) -> np.ndarray:
+    """dist2 at many times at once, in floats (the sampling side of the comparison)."""
+    def where(m: Motion) -> tuple[np.ndarray, np.ndarray]:
+        (px, py), (vx, vy), dur = m
+        t = np.minimum(ts, float(dur))
+        return float(px) + float(vx) * t, float(py) + float(vy) * t
+
+    (ax, ay), (bx, by) = where(a), where(b)
+    out: np.ndarray = (ax - bx) ** 2 + (ay - by) ** 2
+    return out
 
 
 def test_two_crossings_meet_in_one_cell() -> None:
@@ -60,12 +73,12 @@ def test_against_dense_sampling() -> None:
         a, b = motion(), motion()
         t, d2 = motions_closest_approach(a, b)
         assert d2 == dist2(a, b, t)  # the reported time is where that distance is
-        horizon = max(a[2], b[2]) + 5
-        samples = [horizon * k / 2000 for k in range(2001)]
-        assert all(dist2(a, b, s) >= d2 for s in samples)
+        horizon = float(max(a[2], b[2]) + 5)
+        samples = np.linspace(0.0, horizon, 2001)  # in floats: 600,000 samples in all
+        near = _float_dist2(a, b, samples)
+        assert near.min() >= float(d2) - 1e-9
         # and sampling comes close to it from above: the minimum is attained, not a bound
-        near = min(dist2(a, b, s) for s in samples)
-        assert float(near) - float(d2) < 0.01
+        assert near.min() - float(d2) < 0.01
 
 
 def test_negative_time_is_rejected() -> None:

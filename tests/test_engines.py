@@ -161,32 +161,27 @@ def test_thesis_noisy_cases_collide_and_the_collision_replays(
 def test_cli_replays_a_counterexample_that_passes_an_earlier_collision(tmp_path: Path) -> None:
     """warehouse-10 collides at 15.1 s; the no_stuck trace (27.3 s) must replay past that."""
     import json
-    import subprocess
-    import sys
+
+    from inprocess import run
 
     out = tmp_path / "out"
-    bmc = subprocess.run([sys.executable, "-m", "tamodel", "bmc",
-                          str(ROOT / "scenarios" / "warehouse-10.yaml"), "--property", "no_stuck",
-                          "--timeout", "60", "--out", str(out), "--json"],
-                         capture_output=True, text=True, check=False)
-    assert bmc.returncode == 1, bmc.stderr
+    bmc = run("bmc", ROOT / "scenarios" / "warehouse-10.yaml", "--property", "no_stuck",
+              "--timeout", "60", "--out", out, "--json")
+    assert bmc.code == 1 and bmc.traceback is None, bmc.stderr
     trace = json.loads(bmc.stdout)["properties"]["no_stuck"]["trace"]
     assert any(v["property"] == "no_collision" for v in load_trace(Path(trace)).violations)
-    replay = subprocess.run([sys.executable, "-m", "tamodel", "simulate",
-                             str(ROOT / "scenarios" / "warehouse-10.yaml"), "--replay", trace,
-                             "--json"], capture_output=True, text=True, check=False)
+    replay = run("simulate", ROOT / "scenarios" / "warehouse-10.yaml", "--replay", trace,
+                 "--json")
     assert json.loads(replay.stdout)["replay"]["reproduced"] is True, replay.stdout[-500:]
 
 
 def test_bmc_json_reports_every_robot_even_when_everything_holds(tmp_path: Path) -> None:
     import json
-    import subprocess
-    import sys
 
-    res = subprocess.run([sys.executable, "-m", "tamodel", "bmc",
-                          str(ROOT / "scenarios" / "thesis-working.yaml"), "--json",
-                          "--out", str(tmp_path)], capture_output=True, text=True, check=False)
-    assert res.returncode == 0, res.stderr
+    from inprocess import run
+
+    res = run("bmc", ROOT / "scenarios" / "thesis-working.yaml", "--json", "--out", tmp_path)
+    assert res.code == 0 and res.traceback is None, res.stderr
     data = json.loads(res.stdout)
     assert {p: v["verdict"] for p, v in data["properties"].items()} == {
         "no_collision": "holds", "in_free_space": "holds", "all_reach": "holds",

@@ -23,7 +23,7 @@ SCENARIO = SCENARIOS / "small-merge-any.yaml"  # phase any + jitter: every run h
 
 
 def tamodel(*args: str | Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "tamodel.cli", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "tamodel", *map(str, args)],
                           capture_output=True, text=True, timeout=120, check=False)
 
 
