@@ -351,6 +351,7 @@ class StudyPlanner:
         expanded = inflate(grid, rounds)
         self.blocked = expanded
         self._free = bytearray((~expanded).astype(np.uint8).ravel().tobytes())
+        self._blocked = bytearray(expanded.astype(np.uint8).ravel().tobytes())  # copied per plan
 
     def in_bounds(self, cell: Cell) -> bool:
         return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
@@ -378,7 +379,7 @@ class StudyPlanner:
         plan), then the 8 neighbours of `start` unblocked where the map is free.
         """
         w = self.width
-        blocked = bytearray(1 - f for f in self._free)
+        blocked = bytearray(self._blocked)
         for c in pre_blocked:
             if self.in_bounds(c):
                 blocked[c[1] * w + c[0]] = 1
