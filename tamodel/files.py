@@ -17,6 +17,33 @@ from typing import BinaryIO
 from tamodel.errors import InputError
 
 
+def read_bytes(path: Path, what: str, limit: int) -> bytes:
+    """Read a whole file of at most `limit` bytes; every OS failure is an InputError."""
+    try:
+        size = path.stat().st_size
+        if size > limit:
+            raise InputError(path, None, f"the {what} is too large",
+                             expected=f"at most {limit} bytes", found=size)
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(path, None, f"{what} not found") from None
+    except IsADirectoryError:
+        raise InputError(path, None, f"is a directory, not a {what}") from None
+    except OSError as exc:
+        raise InputError(path, None, f"cannot read the {what}", found=exc.strerror) from None
+
+
+def read_text(path: Path, what: str, limit: int) -> str:
+    """A text file (UTF-8, ASCII included) of at most `limit` bytes: scenarios, map
+    YAML, MovingAI files and traces all come through here."""
+    raw = read_bytes(path, what, limit)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(path, None, f"{what} is not text (UTF-8/ASCII)",
+                         found=f"byte {exc.start}") from None
+
+
 def write_atomic(path: Path, write: Callable[[BinaryIO], object], what: str = "file") -> None:
     path = Path(path)
     try:

@@ -26,6 +26,7 @@ import numpy as np
 from tamodel import discretization as disc
 from tamodel import limits
 from tamodel.errors import InputError
+from tamodel.files import read_text
 from tamodel.gridmap import ROS_SUFFIXES, Cell, OccupancyMap, load_map, load_scen
 from tamodel.gridmap.source import finite, is_file
 from tamodel.safe_yaml import load_yaml_text
@@ -54,21 +55,7 @@ ROBOT_ID = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 def _read_yaml(path: Path) -> object:
     """Load a YAML file within the input limits (tamodel.safe_yaml), as an InputError if not."""
-    try:
-        size = path.stat().st_size
-        if size > limits.MAX_TEXT_BYTES:
-            raise InputError(path, None, "file too large for a scenario",
-                             expected=f"at most {limits.MAX_TEXT_BYTES} bytes", found=size)
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(path, None, "file not found") from None
-    except IsADirectoryError:
-        raise InputError(path, None, "is a directory, not a scenario file") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(path, None, f"not UTF-8 text (byte {exc.start})") from None
-    except (OSError, ValueError) as exc:
-        raise InputError(path, None, f"cannot read file: {getattr(exc, 'strerror', None) or exc}"
-                         ) from None
+    text = read_text(path, "scenario file", limits.MAX_TEXT_BYTES)
     return load_yaml_text(text, path)
 
 

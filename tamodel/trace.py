@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 from tamodel.errors import InputError
-from tamodel.files import write_atomic
+from tamodel.files import read_text, write_atomic
 from tamodel.limits import MAX_HORIZON_MS, MAX_NESTING, MAX_TRACE_BYTES
 
 FORMAT = "tamodel-trace"
@@ -119,21 +119,7 @@ def load_trace(path: Path) -> Trace:
     field of the type docs/trace-format.md gives, before a replay reads any of it.
     """
     path = Path(path)
-    try:
-        size = path.stat().st_size
-        if size > MAX_TRACE_BYTES:
-            raise InputError(path, None, "trace file too large",
-                             expected=f"at most {MAX_TRACE_BYTES} bytes", found=size)
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise InputError(path, None, "trace file not found") from None
-    except IsADirectoryError:
-        raise InputError(path, None, "is a directory, not a trace file") from None
-    except UnicodeDecodeError as e:
-        raise InputError(path, None, f"not UTF-8 text (byte {e.start})") from None
-    except (OSError, ValueError) as e:
-        raise InputError(path, None, f"cannot read trace: {getattr(e, 'strerror', None) or e}"
-                         ) from None
+    text = read_text(path, "trace file", MAX_TRACE_BYTES)
     try:
         raw = json.loads(text, parse_constant=_no_constant)
     except json.JSONDecodeError as e:

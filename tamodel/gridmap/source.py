@@ -1,4 +1,4 @@
-"""Reading map files within the input limits, and the number checks every decoder shares.
+"""The number checks every map decoder shares (files are read by tamodel.files).
 
 A map file is read whole, so its size is checked from the file system first; a
 number is accepted only when it is a real YAML number that fits a float (an integer
@@ -11,33 +11,10 @@ import math
 from pathlib import Path
 
 from tamodel.errors import InputError
+from tamodel.files import read_bytes, read_text
 from tamodel.limits import MAX_MAP_CELLS
 
-
-def read_bytes(path: Path, what: str, limit: int) -> bytes:
-    """Read a whole file of at most `limit` bytes; every OS failure is an InputError."""
-    try:
-        size = path.stat().st_size
-        if size > limit:
-            raise InputError(path, None, f"the {what} is too large",
-                             expected=f"at most {limit} bytes", found=size)
-        return path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(path, None, f"{what} not found") from None
-    except IsADirectoryError:
-        raise InputError(path, None, f"is a directory, not a {what}") from None
-    except OSError as exc:
-        raise InputError(path, None, f"cannot read the {what}", found=exc.strerror) from None
-
-
-def read_text(path: Path, what: str, limit: int) -> str:
-    """A text file (UTF-8, ASCII included) of at most `limit` bytes."""
-    raw = read_bytes(path, what, limit)
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(path, None, f"{what} is not text (UTF-8/ASCII)",
-                         found=f"byte {exc.start}") from None
+__all__ = ["finite", "is_number", "read_bytes", "read_text"]  # the readers live in files
 
 
 def is_number(value: object) -> bool:
