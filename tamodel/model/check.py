@@ -310,5 +310,18 @@ def check_network(net: Network) -> None:
 
 
 def clock_ceiling(net: Network) -> int:
-    """The largest constant any clock is compared with, over every process."""
-    return _shape(net).ceiling
+    """The largest constant any clock is compared with, over every process.
+
+    Only invariants and timed (non-urgent) guards compare clocks, so only they are read:
+    the explicit engine asks this for every exploration.
+    """
+    shape = _Shape(net)
+    for p in net.processes:
+        params = dict(p.args)
+        for loc in p.template.locations:
+            if loc.invariant != Const(1):
+                shape.constraint(substitute(loc.invariant, params), p.name, params, guard=False)
+        for e in p.template.edges:
+            if not e.urgent:
+                shape.constraint(substitute(e.guard, params), p.name, params, guard=True)
+    return shape.ceiling
