@@ -392,7 +392,8 @@ def _build(sc: Scenario) -> RobotSystem:
     horizon = sc.check.horizon or 3 * max(undisturbed)
     check_horizon(sc, horizon, "check.horizon")
     bodies = tuple(_body(k, r.id, trees[r.id], cross, jitter) for k, r in enumerate(robots))
-    windows = collision_tables(bodies, _distance2(sc))
+    dist2 = _distance2(sc)
+    windows = collision_tables(bodies, dist2)
     net = Network(
         name=sc.name,
         variables=variables,
@@ -402,7 +403,7 @@ def _build(sc: Scenario) -> RobotSystem:
         processes=processes,
         meta={"robots": [r.id for r in robots], "map_width": width},
     )
-    model = Model(net, _properties(sc, bodies, windows.pairs, horizon),
+    model = Model(net, _properties(sc, bodies, dist2, windows.pairs, horizon),
                   tuple(_view(k, n, route_base[k], bodies[k], geoms[k].lanes) for k in range(n)),
                   horizon, str(sc.path), sc.digest, _choice_size(sc))
     return RobotSystem(sc, model, trees, tuple(route_base), undisturbed)
@@ -432,7 +433,8 @@ def _distance2(sc: Scenario) -> tuple[tuple[Fraction, ...], ...]:
     )
 
 
-def _properties(sc: Scenario, bodies: tuple[Body, ...], pairs: tuple[PairBad, ...],
+def _properties(sc: Scenario, bodies: tuple[Body, ...],
+                dist2: tuple[tuple[Fraction, ...], ...], pairs: tuple[PairBad, ...],
                 horizon: int) -> tuple[Property, ...]:
     """DESIGN §7's properties, each written once, as model data (tamodel.model.model)."""
     robots = sc.robots
@@ -441,7 +443,7 @@ def _properties(sc: Scenario, bodies: tuple[Body, ...], pairs: tuple[PairBad, ..
     cells = [(Var("fx", Const(k)), Var("fy", Const(k))) for k in range(len(robots))]
     done = tuple(controller_in(rid, "Done") for rid in ids)
     found: dict[str, Property] = {
-        "no_collision": NoCollision("no_collision", bodies, _distance2(sc), sc.map.resolution,
+        "no_collision": NoCollision("no_collision", bodies, dist2, sc.map.resolution,
                                     pairs),
         "in_free_space": BadState("in_free_space", tuple(
             BadCase(rid, neg(_in_free_space(k, width)), f"{rid} occupies a non-free map cell",
