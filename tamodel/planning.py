@@ -421,32 +421,38 @@ class StudyPlanner:
             dr, dc = abs(row - grow), abs(col - gcol)
             return d2 * min(dr, dc) + max(dr, dc)
 
-        # nodes by image index row*W + col
+        # nodes by image index row*W + col; the heuristic is written out in the loop
+        # (the same float operations as `heuristic`: it ran 1.3 million times per build)
         srow, scol = h - 1 - start[1], start[0]
         src = srow * w + scol
         dst = grow * w + gcol
         g: dict[int, float] = {src: 0.0}
         parent: dict[int, int] = {src: -1}
         heap: list[tuple[float, int, int]] = [(0.0 + heuristic(srow, scol), 0, src)]
+        steps = [(drow, dcol, STUDY_SQRT2 if drow and dcol else 1.0)
+                 for drow, dcol in STUDY_NEIGHBOURS]
+        push, pop = heapq.heappush, heapq.heappop
         inserted = 0
         while heap:
-            _, _, u = heapq.heappop(heap)
+            u = pop(heap)[2]
             if u == dst:
                 return self._unwind(parent, dst)
             row, col = divmod(u, w)
             gu = g[u]
-            for drow, dcol in STUDY_NEIGHBOURS:
+            for drow, dcol, cost in steps:
                 nr, nc = row + drow, col + dcol
                 if not (0 <= nr < h and 0 <= nc < w):
                     continue
                 v = nr * w + nc
                 if v in g or blocked[(h - 1 - nr) * w + nc]:
                     continue
-                gv = gu + (STUDY_SQRT2 if drow and dcol else 1.0)
+                gv = gu + cost
                 g[v] = gv
                 parent[v] = u
                 inserted += 1
-                heapq.heappush(heap, (gv + heuristic(nr, nc), inserted, v))
+                dr = nr - grow if nr >= grow else grow - nr
+                dc = nc - gcol if nc >= gcol else gcol - nc
+                push(heap, (gv + (d2 * dr + dc if dr < dc else d2 * dc + dr), inserted, v))
         return None
 
     def _unwind(self, parent: dict[int, int], dst: int) -> list[Cell]:
