@@ -191,11 +191,14 @@ class PropertyChecker:
         if pairs is None:
             pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
         end = self.cn.delay(s, delay)
+        at_start: dict[int, Point] = {}  # each robot's positions once, whatever the pairs
+        at_end: dict[int, Point] = {}
+        for k in {k for pair in pairs for k in pair}:
+            at_start[k], at_end[k] = self.position(s, k), self.position(end, k)
         found: tuple[float, int, int, Fraction] | None = None
         for a, b in pairs:
             d2 = self.d2[a][b]
-            pa0, pb0 = self.position(s, a), self.position(s, b)
-            pa1, pb1 = self.position(end, a), self.position(end, b)
+            pa0, pb0, pa1, pb1 = at_start[a], at_start[b], at_end[a], at_end[b]
             r0 = (pa0[0] - pb0[0], pa0[1] - pb0[1])
             r1 = (pa1[0] - pb1[0], pa1[1] - pb1[1])
             _, dist2 = closest_approach(r0, r1)

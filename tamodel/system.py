@@ -140,9 +140,6 @@ class RobotSystem:
     def n(self) -> int:
         return len(self.scenario.robots)
 
-    def process_name(self, role: str, k: int) -> str:
-        return process_name(role, self.scenario.robots[k].id)
-
 
 def _lane_tables(sc: Scenario) -> tuple[int, tuple[int, ...]]:
     """LANE[((i*8+d)*S + dx+K)*S + dy+K] = 1 iff offset (dx,dy) is in robot i's lane for d."""

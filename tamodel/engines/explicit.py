@@ -87,7 +87,7 @@ class Explorer:
         # for the invariant engine (tamodel.engines.invariant)
         self.collect_states = False
         self.deadline: float | None = None  # set by run()
-        self.max_states: int | None = None  # set by run(): one instant's branches count too
+        self.max_states: int | None = None  # set by check_until(): an instant's branches count too
         self.states: set[tuple[int, ...]] = set()
 
     def key(self, s: State) -> tuple[object, ...]:

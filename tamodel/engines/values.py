@@ -25,10 +25,6 @@ INF = 10**9
 MAX_LEAVES = 16
 
 
-def is_int(x: Val) -> bool:
-    return isinstance(x, int)
-
-
 def as_bool(x: Val) -> Val:
     """A value as a truth value: Python int 0/1, or a Z3 Bool."""
     if isinstance(x, int):

@@ -350,14 +350,6 @@ class CompiledNetwork:
         base, size = self.var_slot[name]
         return s.v[base + (_ix(index, size) if index is not None else 0)]
 
-    def clock(self, s: State, name: str, index: int | None = None) -> int:
-        base, size = self.clock_slot[name]
-        return s.c[base + (_ix(index, size) if index is not None else 0)]
-
-    def location(self, s: State, process: str) -> str:
-        k = self.proc_index[process]
-        return self.loc_names[k][s.loc[k]]
-
 
 def clock_bounds(inv: Expr) -> list[tuple[Clock, Expr]]:
     """Split an invariant (a conjunction of `clock <= expr`) into its bounds."""
