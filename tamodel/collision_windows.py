@@ -132,8 +132,11 @@ def crossing_deltas(u: Vec, ta: int, v: Vec, tb: int, e: Vec,
     Scaled by Q = ta*tb the relative position a - b is the integer vector
     P(Delta) + W*tau with W = tb*u - ta*v and P(Delta) = ta*v*Delta - Q*e, linear in
     tau over the overlap; each Delta is one closest-point-of-segment test in integers.
-    (The colliding (tau, Delta) set is convex, so the result is one interval in
-    practice, but nothing here relies on it.)
+    The colliding (tau, Delta) set is convex (an ellipse's inside, an affine image,
+    cut by the convex overlap region), so the colliding Delta form one interval and the
+    closest approach is a convex function of Delta: a binary search on its slope finds
+    the closest Delta and two more find the interval's ends, ~40 exact tests instead of
+    one per Delta (tests/test_collision_windows.py checks it against the full scan).
     """
     _check_move(u, ta)
     _check_move(v, tb)
@@ -142,31 +145,140 @@ def crossing_deltas(u: Vec, ta: int, v: Vec, tb: int, e: Vec,
     wx, wy = tb * u[0] - ta * v[0], tb * u[1] - ta * v[1]
     ww = wx * wx + wy * wy
     lim = n * q * q  # collide iff m * |R|^2 < lim somewhere on the segment
-    lim_ww = lim * ww
     sx, sy = ta * v[0], ta * v[1]  # dP/dDelta
     cx, cy = -q * e[0], -q * e[1]  # P(0)
-    out: list[tuple[int, int]] = []
-    start: int | None = None
-    for delta in range(-tb, ta + 1):
+
+    def closest(delta: int) -> Fraction:
+        """min |R|^2 over the overlap at this Delta (scaled by Q^2), exactly."""
         lo = delta if delta > 0 else 0
         hi = tb + delta if tb + delta < ta else ta
         px, py = cx + sx * delta, cy + sy * delta
         r0x, r0y = px + wx * lo, py + wy * lo
         if r0x * wx + r0y * wy >= 0:  # nearest point: the start of the overlap
-            hit = m * (r0x * r0x + r0y * r0y) < lim
+            return Fraction(r0x * r0x + r0y * r0y)
+        r1x, r1y = px + wx * hi, py + wy * hi
+        if r1x * wx + r1y * wy <= 0:  # nearest point: the end of the overlap
+            return Fraction(r1x * r1x + r1y * r1y)
+        cross = px * wy - py * wx  # inside: distance of the line, |P x W| / |W|
+        return Fraction(cross * cross, ww)
+
+    def hit(delta: int) -> bool:
+        return m * closest(delta) < lim
+
+    first, last = -tb, ta
+    a, b = first, last  # the closest Delta: the first whose successor is not closer
+    while a < b:
+        mid = (a + b) // 2
+        if closest(mid + 1) >= closest(mid):
+            b = mid
         else:
-            r1x, r1y = px + wx * hi, py + wy * hi
-            if r1x * wx + r1y * wy <= 0:  # nearest point: the end of the overlap
-                hit = m * (r1x * r1x + r1y * r1y) < lim
-            else:  # inside: distance of the line, |P x W| / |W|
-                cross = px * wy - py * wx
-                hit = m * cross * cross < lim_ww
-        if hit:
-            if start is None:
-                start = delta
-        elif start is not None:
-            out.append((start, delta - 1))
-            start = None
-    if start is not None:
-        out.append((start, ta))
-    return tuple(out)
+            a = mid + 1
+    best = a
+    if not hit(best):
+        return ()
+    a, b = first, best  # the first colliding Delta
+    while a < b:
+        mid = (a + b) // 2
+        if hit(mid):
+            b = mid
+        else:
+            a = mid + 1
+    low = a
+    a, b = best, last  # the last colliding Delta
+    while a < b:
+        mid = (a + b + 1) // 2
+        if hit(mid):
+            a = mid
+        else:
+            b = mid - 1
+    return ((low, a),)
+
+
+# -- hulls over duration ranges (jitter) ----------------------------------------------------
+#
+# With jitter a crossing lasts any integer duration of a range, and spelling out one window
+# per pair of durations (101 x 101 at +-50 ms) does not fit in a formula. The hulls below
+# bound the windows of a whole range by two windows each, exactly:
+#
+# A crossing robot at clock tau of a crossing of T ms is at the fraction alpha = tau / T of
+# its move, so the positions at which two crossings collide, C = {(alpha, beta) in [0,1]^2 :
+# |u*alpha - e - v*beta|^2 < d2}, do not depend on the durations; only the clock difference
+# does: Delta = alpha*ta - beta*tb. So the window of (ta, tb) is the image of one fixed
+# convex set C under a linear map. Its lower end min_C(alpha*ta - beta*tb) grows with ta
+# (alpha >= 0) and falls with tb (beta >= 0), its upper end likewise: over a box of
+# durations the lowest window end is at (ta0, tb1) and the highest at (ta1, tb0). A robot
+# passing a standing one collides at the fixed fractions (alpha1, alpha2), so LO and HI of
+# `still_window` both grow with the duration. (tests/test_collision_windows.py checks
+# both against every duration pair of random boxes.)
+
+
+def _corner(u: Vec, ta: int, v: Vec, tb: int, e: Vec, d2: Fraction | int, end: int
+            ) -> int | None:
+    """The lowest (end 0) or highest (end 1) integer Delta the window of (ta, tb) can
+    bound: its own end, or, when that window holds no integer, a bound read on a finer
+    clock (1/k ms, rounded outwards); None when even 1/64 ms shows nothing."""
+    w = crossing_deltas(u, ta, v, tb, e, d2)
+    if w:
+        return w[0][0] if end == 0 else w[-1][1]
+    for k in (2, 4, 8, 16, 32, 64):
+        w = crossing_deltas(u, ta * k, v, tb * k, e, d2)
+        if w:  # the real window's end lies within 1/k ms outside the finer integer one
+            return -((1 - w[0][0]) // k) if end == 0 else (w[-1][1] + 1) // k
+    return None
+
+
+@cache
+def segments_apart(u: Vec, v: Vec, e: Vec, d2: Fraction | int) -> bool:
+    """No two points of the segments [0, u] and [e, e + v] are closer than the collision
+    distance: crossings along them never collide, whatever their durations."""
+    n, m = _ratio(d2)
+    a0, a1, b0, b1 = (0, 0), u, e, (e[0] + v[0], e[1] + v[1])
+
+    def side(p: Vec, q: Vec, r: Vec) -> int:
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    s1, s2 = side(a0, a1, b0), side(a0, a1, b1)
+    s3, s4 = side(b0, b1, a0), side(b0, b1, a1)
+    if s1 * s2 < 0 and s3 * s4 < 0:  # proper crossing
+        return False
+
+    def d2_point_segment(p: Vec, q0: Vec, q1: Vec) -> Fraction:
+        dx, dy = q1[0] - q0[0], q1[1] - q0[1]
+        t = Fraction((p[0] - q0[0]) * dx + (p[1] - q0[1]) * dy, dx * dx + dy * dy)
+        t = min(Fraction(1), max(Fraction(0), t))
+        cx, cy = q0[0] + t * dx - p[0], q0[1] + t * dy - p[1]
+        return cx * cx + cy * cy
+
+    closest = min(d2_point_segment(a0, b0, b1), d2_point_segment(a1, b0, b1),
+                  d2_point_segment(b0, a0, a1), d2_point_segment(b1, a0, a1))
+    return m * closest >= n
+
+
+@cache
+def crossing_hull(u: Vec, ta0: int, ta1: int, v: Vec, tb0: int, tb1: int, e: Vec,
+                  d2: Fraction | int) -> tuple[int, int] | None:
+    """(LO, HI) holding every window of `crossing_deltas` for ta in [ta0, ta1] and tb in
+    [tb0, tb1]; the window itself when both ranges are one duration. None: no pair of
+    durations in the box collides. (A corner window too thin to see even at 1/64 ms
+    gives the whole range of Delta on that side, which is sound.)"""
+    if ta0 == ta1 and tb0 == tb1:
+        w = crossing_deltas(u, ta0, v, tb0, e, d2)
+        return (w[0][0], w[-1][1]) if w else None
+    if segments_apart(u, v, e, d2):
+        return None
+    lo = _corner(u, ta0, v, tb1, e, d2, 0)
+    hi = _corner(u, ta1, v, tb0, e, d2, 1)
+    return (-tb1 if lo is None else lo, ta1 if hi is None else hi)
+
+
+@cache
+def still_hull(u: Vec, t0: int, t1: int, e: Vec, d2: Fraction | int
+               ) -> tuple[int, int] | None:
+    """(LO, HI) with: some duration t in [t0, t1] collides over clock [c, c+delta] (per
+    `still_window`) only if c <= HI and c + delta >= LO. Exact for t0 == t1."""
+    w0 = still_window(u, t0, e, d2)
+    if w0 is None:  # whether the move passes close does not depend on its duration
+        return None
+    w1 = still_window(u, t1, e, d2)
+    assert w1 is not None
+    return w0[0], w1[1]

@@ -21,7 +21,10 @@ import pytest
 from tamodel.collision_windows import (
     DIRECTIONS,
     crossing_deltas,
+    crossing_hull,
+    segments_apart,
     still_collides,
+    still_hull,
     still_window,
 )
 from tamodel.engines.exact_collision import collides_int
@@ -368,3 +371,57 @@ def _timed(f: object, args: tuple[object, ...]) -> float:
     t0 = time.perf_counter()
     f(*args)  # type: ignore[operator]
     return time.perf_counter() - t0
+
+
+# -- hulls over duration ranges (jitter) ---------------------------------------------------
+def test_crossing_hull_is_the_exact_hull_of_every_window_in_the_box() -> None:
+    """The two-corner hull against all (ta, tb) of random boxes: it holds every window,
+    it is tight (the corners' windows are attained), it is None exactly when no duration
+    pair collides, and a one-duration box gives the window itself."""
+    rng = random.Random(7)
+    seen_tight = seen_empty = 0
+    for _ in range(700):
+        u, v = rng.choice(DIRECTIONS), rng.choice(DIRECTIONS)
+        e = (rng.randint(-3, 3), rng.randint(-3, 3))
+        d2 = rng.choice(D2S)
+        ta0, tb0 = rng.randint(1, 90), rng.randint(1, 90)
+        ta1, tb1 = ta0 + rng.randint(0, 6), tb0 + rng.randint(0, 6)
+        windows = [w for ta in range(ta0, ta1 + 1) for tb in range(tb0, tb1 + 1)
+                   for w in crossing_deltas(u, ta, v, tb, e, d2)]
+        hull = crossing_hull(u, ta0, ta1, v, tb0, tb1, e, d2)
+        if not windows:
+            assert hull is None, (u, v, e, d2, ta0, ta1, tb0, tb1, hull)
+            seen_empty += 1
+            continue
+        assert hull == (min(w[0] for w in windows), max(w[1] for w in windows))
+        seen_tight += 1
+        one = crossing_deltas(u, ta0, v, tb0, e, d2)
+        assert crossing_hull(u, ta0, ta0, v, tb0, tb0, e, d2) == \
+            ((one[0][0], one[-1][1]) if one else None)
+    assert seen_tight > 100 and seen_empty > 100
+
+
+def test_segments_apart_against_sampling() -> None:
+    """`segments_apart` says no crossing pair along two segments collides: then no
+    window exists even for long crossings; when it says they come close, some do."""
+    rng = random.Random(9)
+    cases = list(itertools.product(DIRECTIONS, DIRECTIONS, OFFSETS, D2S))
+    for u, v, e, d2 in rng.sample(cases, 800):
+        apart = segments_apart(u, v, e, d2)
+        long_window = crossing_deltas(u, 400, v, 400, e, d2)
+        assert apart == (not long_window), (u, v, e, d2)
+
+
+def test_still_hull_is_the_hull_of_the_still_windows() -> None:
+    rng = random.Random(8)
+    for _ in range(1500):
+        u, e, d2 = rng.choice(DIRECTIONS), rng.choice(OFFSETS), rng.choice(D2S)
+        t0 = rng.randint(1, 300)
+        t1 = t0 + rng.randint(0, 12)
+        ws = [still_window(u, t, e, d2) for t in range(t0, t1 + 1)]
+        hull = still_hull(u, t0, t1, e, d2)
+        if ws[0] is None:
+            assert hull is None and all(w is None for w in ws)
+        else:
+            assert all(w is not None for w in ws)
+            assert hull == (min(w[0] for w in ws if w), max(w[1] for w in ws if w))

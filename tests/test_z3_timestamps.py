@@ -166,3 +166,57 @@ def test_structure_check_fails_loudly() -> None:
     bad = replace(net, templates=tuple(t for t in net.templates if t.name != "Scanner"))
     with pytest.raises(StructureError, match="Scanner"):
         robot_facts(replace(model, network=bad))
+
+
+def test_jitter_hull_hit_is_refined_to_the_exact_window() -> None:
+    """A collision that only a duration cell's hull allows is found spurious and cut away.
+
+    small-merge-any has +-50 ms jitter. Take a pair of crossings whose hull's lowest
+    Delta (attained at the shortest a, longest b) is outside the exact window of the
+    opposite corner (longest a, shortest b); a model that puts the crossings there is
+    spurious: `spurious` names it with those durations, and once they are isolated the
+    same point is no longer a collision, while the corner that attains it still is.
+    """
+    import z3 as z3lib
+
+    from tamodel.collision_windows import crossing_deltas, crossing_hull
+    from tamodel.engines.timestamps import Encoding
+
+    model = scenario("small-merge-any")
+    bmc = TimestampBmc(model, ["no_collision"])
+    f = bmc.facts
+    depths = {r.id: 8 for r in f.robots}
+    layers = {r.id: explore(f, r, 9) for r in f.robots}
+    enc = Encoding(model, f, layers, depths, bmc.horizon, None, bmc.cells)
+    enc.no_collision()
+    j = f.jitter
+    for hit in enc.hits:
+        if hit.v is None or hit.delta is None or hit.b is None:
+            continue
+        (sta, base_a), (stb, base_b) = hit.a, hit.b
+        lo, _ = crossing_hull(hit.u, base_a - j, base_a + j, hit.v, base_b - j, base_b + j,
+                              hit.e, hit.d2) or (None, None)
+        far = crossing_deltas(hit.u, base_a + j, hit.v, base_b - j, hit.e, hit.d2)
+        if lo is not None and far and not far[0][0] <= lo <= far[0][1]:
+            break
+    else:
+        pytest.fail("no crossing pair with a loose hull corner")
+    others = [z3lib.Not(h.guard) for h in enc.hits if h is not hit]
+
+    def at(ja: int, jb: int, term: z3lib.BoolRef) -> z3lib.Solver:
+        s = z3lib.Solver()
+        assert sta.jit is not None and stb.jit is not None and hit.delta is not None
+        s.add(hit.guard, sta.jit == ja, stb.jit == jb, hit.delta == lo, term, *others)
+        return s
+
+    s = at(j, -j, enc.no_collision())
+    assert s.check() == z3lib.sat  # the hull says "collides"
+    spurious = enc.spurious(s.model())
+    # (no_collision() rebuilt the candidates: the same one is a new object)
+    assert [(h.key == hit.key and h.guard.eq(hit.guard), d) for h, d in spurious] == \
+        [(True, (base_a + j, base_b - j))]
+    for h, durations in spurious:
+        for axis, d in enumerate(durations):
+            bmc.cells.isolate(h.key, axis, d)
+    assert at(j, -j, enc.no_collision()).check() == z3lib.unsat  # exact there now
+    assert at(-j, j, enc.no_collision()).check() == z3lib.sat  # the corner that attains it

@@ -40,7 +40,15 @@ from dataclasses import dataclass, field
 
 import z3
 
-from tamodel.collision_windows import DIRECTIONS, crossing_deltas, still_collides, still_window
+from tamodel.collision_windows import (
+    DIRECTIONS,
+    crossing_deltas,
+    crossing_hull,
+    still_collides,
+    still_hull,
+    still_window,
+)
+from tamodel.engines.duration_cells import DurationCells
 from tamodel.engines.local import (
     BACK,
     BACKING,
@@ -174,9 +182,13 @@ class Encoding:
     """The whole fleet's unrolling in one solver, and the property queries over it."""
 
     def __init__(self, model: Model, f: FleetFacts, layers: dict[str, Layers],
-                 depths: dict[str, int], horizon: int, deadline: float | None = None) -> None:
+                 depths: dict[str, int], horizon: int, deadline: float | None = None,
+                 cells: DurationCells | None = None) -> None:
         self.model = model
         self.deadline = deadline
+        self.cells = cells or DurationCells(f.jitter)
+        self.hits: list[Hit] = []
+        self._cells_cache: dict[str, tuple[list[set[int]], set[int]]] = {}
         self.f = f
         self.horizon = horizon
         self.constraints: list[z3.BoolRef] = []
@@ -316,12 +328,20 @@ class Encoding:
                 out.add(f.cell(x.g - 1))
         return out
 
+    def _cells_of(self, v: RobotUnrolling) -> tuple[list[set[int]], set[int]]:
+        """The map cells robot v can be in after each step, and at the start (memoized)."""
+        got = self._cells_cache.get(v.r.id)
+        if got is None:
+            f = self.f
+            got = ([{f.cell(x.g) for x in v.domain(q + 1)} for q in range(v.depth)],
+                   {f.cell(x.g) for x in v.domain(0)})
+            self._cells_cache[v.r.id] = got
+        return got
+
     def _record(self, u: RobotUnrolling, s: int, v: RobotUnrolling, sigma: z3.ArithRef,
                 near_cells: set[int]) -> tuple[z3.BoolRef, z3.ArithRef, z3.ArithRef] | None:
         """(near, x, y): robot v's perceived cell at sigma, when it can matter to step s."""
-        f = self.f
-        cells_after = [{f.cell(x.g) for x in v.domain(q + 1)} for q in range(v.depth)]
-        init_cells = {f.cell(x.g) for x in v.domain(0)}
+        cells_after, init_cells = self._cells_of(v)
         rel = [q for q in range(v.depth) if cells_after[q] & near_cells]
         init_rel = bool(init_cells & near_cells)
         if not rel and not init_rel:
@@ -529,6 +549,8 @@ class Encoding:
         return out
 
     def no_collision(self) -> z3.BoolRef:
+        """Some pair collides (over the duration cells' hulls; `spurious` re-tests a model)."""
+        self.hits = []
         terms: list[z3.BoolRef] = []
         col = self.f.collision
         for ia in range(len(self.robots)):
@@ -545,11 +567,18 @@ class Encoding:
                     out.add((x.g, t.g))
         return sorted(out)
 
-    def _durations(self, u: RobotUnrolling, g: int, g2: int) -> range:
+    def _base(self, u: RobotUnrolling, g: int, g2: int) -> int:
+        """The table duration of the crossing g -> g2 (forward or back), before jitter."""
         f = self.f
-        gd = g if g2 == g + 1 else g2
-        base = u.r.cross[f.rdir[gd] % 2]
-        return range(base - f.jitter, base + f.jitter + 1)
+        return u.r.cross[f.rdir[g if g2 == g + 1 else g2] % 2]
+
+    def _in_cell(self, st: Step, base: int, cell: tuple[int, int]) -> z3.BoolRef:
+        """The step's crossing duration lies in `cell` (nothing to say for the whole range)."""
+        assert st.jit is not None
+        lo, hi = cell[0] - base, cell[1] - base
+        if lo <= -self.f.jitter and hi >= self.f.jitter:
+            return z3.BoolVal(True)
+        return st.jit == lo if lo == hi else z3.And(st.jit >= lo, st.jit <= hi)
 
     def _pair(self, a: RobotUnrolling, b: RobotUnrolling, d2: object) -> list[z3.BoolRef]:
         from fractions import Fraction
@@ -586,12 +615,13 @@ class Encoding:
                     continue
                 sta, stb = a.steps[sa], b.steps[sb]
                 assert sta.cs is not None and stb.cs is not None
-                assert sta.tc is not None and stb.tc is not None
                 delta = stb.cs - sta.cs
+                when = z3.And(zmax(sta.cs, stb.cs) <= h, self.covered_by(sta.t, stb.t))
                 cands = []
                 for ga, ga2 in moves_a[sa]:
                     pa, pa2 = xy(ga), xy(ga2)
                     uvec = (pa2[0] - pa[0], pa2[1] - pa[1])
+                    base_a = self._base(a, ga, ga2)
                     for gb, gb2 in moves_b[sb]:
                         self.tick()
                         pb, pb2 = xy(gb), xy(gb2)
@@ -599,25 +629,31 @@ class Encoding:
                         if abs(e[0]) > r1 or abs(e[1]) > r1:
                             continue
                         vvec = (pb2[0] - pb[0], pb2[1] - pb[1])
+                        base_b = self._base(b, gb, gb2)
+                        key: tuple[object, ...] = ("cross", uvec, base_a, vvec, base_b, e, d2)
                         spans = []
-                        for ta in self._durations(a, ga, ga2):
-                            for tb in self._durations(b, gb, gb2):
-                                for lo, hi in crossing_deltas(uvec, ta, vvec, tb, e, d2):
-                                    spans.append(z3.And(sta.tc == ta, stb.tc == tb, delta >= lo,
-                                                        delta <= hi))
+                        for ca in self.cells.ranges(key, 0, base_a):
+                            for cb in self.cells.ranges(key, 1, base_b):
+                                w = crossing_hull(uvec, ca[0], ca[1], vvec, cb[0], cb[1], e,
+                                                  d2)
+                                if w is not None:
+                                    spans.append(z3.And(self._in_cell(sta, base_a, ca),
+                                                        self._in_cell(stb, base_b, cb),
+                                                        delta >= w[0], delta <= w[1]))
                         if spans:
-                            cands.append(z3.And(crossing(a, sa, ga, ga2),
-                                                crossing(b, sb, gb, gb2), z3.Or(*spans)))
+                            guard = z3.And(crossing(a, sa, ga, ga2), crossing(b, sb, gb, gb2))
+                            cands.append(z3.And(guard, z3.Or(*spans)))
+                            self.hits.append(Hit(key, z3.And(guard, when), uvec, vvec, e, d2,
+                                                 (sta, base_a), (stb, base_b), delta))
                 if cands:
-                    out.append(z3.And(z3.Or(*cands), zmax(sta.cs, stb.cs) <= h,
-                                      self.covered_by(sta.t, stb.t)))
+                    out.append(z3.And(z3.Or(*cands), when))
         # one crossing past the other standing
         for (u, v, moves_u, stand_v) in ((a, b, moves_a, stand_b), (b, a, moves_b, stand_a)):
             for su in range(u.depth):
                 if not moves_u[su]:
                     continue
                 stu = u.steps[su]
-                assert stu.cs is not None and stu.tc is not None
+                assert stu.cs is not None and stu.arr is not None
                 for sv in range(v.depth + 1):
                     stv = v.steps[sv]
                     segments = []
@@ -631,33 +667,98 @@ class Encoding:
                     for gu, gu2 in moves_u[su]:
                         pu, pu2 = xy(gu), xy(gu2)
                         uvec = (pu2[0] - pu[0], pu2[1] - pu[1])
+                        base_u = self._base(u, gu, gu2)
                         for gv in stand_v[sv]:
                             self.tick()
                             pv = xy(gv)
                             e = (pv[0] - pu[0], pv[1] - pu[1])
                             if abs(e[0]) > r2 or abs(e[1]) > r2:
                                 continue
+                            skey: tuple[object, ...] = ("still", uvec, base_u, e, d2)
                             wins = []
-                            for tu in self._durations(u, gu, gu2):
-                                w = still_window(uvec, tu, e, d2)
+                            for cu in self.cells.ranges(skey, 0, base_u):
+                                w = still_hull(uvec, cu[0], cu[1], e, d2)
                                 if w is not None:
-                                    wins.append((tu, w))
+                                    wins.append((cu, w))
                             if wins:
-                                cands.append((gu, gu2, gv, wins))
+                                cands.append((gu, gu2, gv, skey, base_u, uvec, e, wins))
                     if not cands:
                         continue
                     for lo_t, hi_t, commit in segments:
                         c0 = zmax(lo_t, stu.cs) - stu.cs
                         c1 = zmin(zmin(hi_t, stu.arr), z3.IntVal(h)) - stu.cs
+                        when = z3.And(c0 <= c1, self.covered_by(stu.t, commit))
                         alts = []
-                        for gu, gu2, gv, wins in cands:
-                            alts.append(z3.And(
-                                crossing(u, su, gu, gu2), stv.g == gv,
-                                z3.Or(*[z3.And(stu.tc == tu, c0 <= whi, c1 >= wlo)
-                                        for tu, (wlo, whi) in wins])))
-                        out.append(z3.And(z3.Or(*alts), c0 <= c1,
-                                          self.covered_by(stu.t, commit)))
+                        for gu, gu2, gv, skey, base_u, uvec, e, wins in cands:
+                            guard = z3.And(crossing(u, su, gu, gu2), stv.g == gv)
+                            alts.append(z3.And(guard, z3.Or(*[
+                                z3.And(self._in_cell(stu, base_u, cu), c0 <= whi, c1 >= wlo)
+                                for cu, (wlo, whi) in wins])))
+                            self.hits.append(Hit(skey, z3.And(guard, when), uvec, None, e, d2,
+                                                 (stu, base_u), None, None, (c0, c1)))
+                        out.append(z3.And(z3.Or(*alts), when))
         return out
+
+    def spurious(self, m: z3.ModelRef) -> list[tuple[Hit, tuple[int, ...]]]:
+        """The collision candidates the model uses only through a cell's hull: each with
+        the durations to isolate. Empty: the model's collision (if any) is exact."""
+        def val(e: z3.ArithRef) -> int:
+            return int(m.eval(e, model_completion=True).as_long())
+
+        exact_hit = False
+        out: list[tuple[Hit, tuple[int, ...]]] = []
+        for hit in self.hits:
+            if not z3.is_true(m.eval(hit.guard, model_completion=True)):
+                continue
+            sta, base_a = hit.a
+            assert sta.jit is not None
+            ta = base_a + val(sta.jit)
+            cell_a = next(c for c in self.cells.ranges(hit.key, 0, base_a) if c[0] <= ta <= c[1])
+            if hit.b is not None:
+                assert hit.v is not None and hit.delta is not None
+                stb, base_b = hit.b
+                assert stb.jit is not None
+                tb = base_b + val(stb.jit)
+                cell_b = next(c for c in self.cells.ranges(hit.key, 1, base_b)
+                              if c[0] <= tb <= c[1])
+                d = val(hit.delta)
+                w = crossing_hull(hit.u, cell_a[0], cell_a[1], hit.v, cell_b[0], cell_b[1],
+                                  hit.e, hit.d2)
+                if w is None or not w[0] <= d <= w[1]:
+                    continue
+                if any(lo <= d <= hi for lo, hi in crossing_deltas(hit.u, ta, hit.v, tb,
+                                                                   hit.e, hit.d2)):
+                    exact_hit = True
+                else:
+                    out.append((hit, (ta, tb)))
+            else:
+                assert hit.clocks is not None
+                c0, c1 = val(hit.clocks[0]), val(hit.clocks[1])
+                sw = still_hull(hit.u, cell_a[0], cell_a[1], hit.e, hit.d2)
+                if sw is None or not (c0 <= sw[1] and c1 >= sw[0]):
+                    continue
+                ew = still_window(hit.u, ta, hit.e, hit.d2)
+                if ew is not None and c0 <= ew[1] and c1 >= ew[0]:
+                    exact_hit = True
+                else:
+                    out.append((hit, (ta,)))
+        return [] if exact_hit else out
+
+
+@dataclass
+class Hit:
+    """One collision candidate of the no_collision term, as the exact re-test needs it."""
+
+    key: tuple[object, ...]
+    guard: z3.BoolRef  # both moves (or the move and the standing cell), and covered
+    u: tuple[int, int]
+    v: tuple[int, int] | None  # None: the other robot stands still
+    e: tuple[int, int]
+    d2: object
+    a: tuple[Step, int]  # the crossing step and its base duration
+    b: tuple[Step, int] | None
+    delta: z3.ArithRef | None
+    clocks: tuple[z3.ArithRef, z3.ArithRef] | None = None  # (c0, c1) past a standing robot
 
 
 @dataclass
@@ -678,6 +779,7 @@ class TimestampBmc:
         self.facts = robot_facts(model)
         self.calls = 0
         self.solver_s = 0.0
+        self.cells = DurationCells(self.facts.jitter)  # kept over deepening rounds
 
     def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
         t0 = time.monotonic()
@@ -705,7 +807,7 @@ class TimestampBmc:
             try:
                 layers = {r.id: explore(f, r, depths[r.id] + 1, deadline=deadline)
                           for r in f.robots}
-                enc = Encoding(self.model, f, layers, depths, self.horizon, deadline)
+                enc = Encoding(self.model, f, layers, depths, self.horizon, deadline, self.cells)
                 queries = self._queries(enc, open_props)
             except OutOfTime:
                 stopped = "timeout"
@@ -729,7 +831,7 @@ class TimestampBmc:
                 tq = time.monotonic()
                 share = None if deadline is None else \
                     tq + (deadline - tq) / (len(queries) - k + 1)
-                r, solver = self._check(base, q.term, share)
+                r, solver = self._solve(enc, base, q, share)
                 self.progress(f"  {q.name}: {r} in {time.monotonic() - tq:.2f} s")
                 if r is None:
                     starved.append(q.name)
@@ -782,6 +884,7 @@ class TimestampBmc:
                                                  detail=f"{stopped or 'stopped'} at per-robot "
                                                  f"depth {depth}")
         elapsed = time.monotonic() - t0
+        stats["duration_cuts"] = self.cells.refinements
         return CheckResult({p: verdicts[p] for p in self.props}, depth, self.horizon, covered,
                            ENGINE, self.calls, self.solver_s, elapsed, stopped, stats)
 
@@ -809,6 +912,23 @@ class TimestampBmc:
         make = {"no_collision": enc.no_collision, "no_stuck": enc.no_stuck,
                 "all_reach": enc.all_reach, "in_free_space": enc.in_free_space}
         return [Query(p, make[p]()) for p in props]
+
+    def _solve(self, enc: Encoding, base: list[z3.BoolRef], q: Query, deadline: float | None
+               ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
+        """`_check` of one query; for no_collision, refined until its model is exact."""
+        r, solver = self._check(base, q.term, deadline)
+        while q.name == "no_collision" and r == z3.sat:
+            spurious = enc.spurious(solver.model())
+            if not spurious:
+                break
+            for hit, durations in spurious:
+                for axis, d in enumerate(durations):
+                    self.cells.isolate(hit.key, axis, d)
+            self.progress(f"  no_collision: {len(spurious)} collision(s) only in a jitter "
+                          f"hull; {self.cells.refinements} duration cut(s) so far, again")
+            enc.tick()
+            r, solver = self._check(base, enc.no_collision(), deadline)
+        return r, solver
 
     def _check(self, base: list[z3.BoolRef], term: z3.BoolRef, deadline: float | None
                ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
