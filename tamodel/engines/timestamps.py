@@ -603,10 +603,15 @@ class Encoding:
             out.append(z3.BoolVal(True))
             return out
 
+        memo: dict[tuple[str, int, int, int], z3.BoolRef] = {}
+
         def crossing(u: RobotUnrolling, s: int, g: int, g2: int) -> z3.BoolRef:
-            st, nx = u.steps[s], u.steps[s + 1]
-            assert st.moving is not None
-            return z3.And(st.moving, st.g == g, nx.g == g2)
+            got = memo.get((u.r.id, s, g, g2))  # one term per move, shared by its pairs
+            if got is None:
+                st, nx = u.steps[s], u.steps[s + 1]
+                assert st.moving is not None
+                got = memo[u.r.id, s, g, g2] = z3.And(st.moving, st.g == g, nx.g == g2)
+            return got
 
         # both crossing
         for sa in range(a.depth):
