@@ -137,6 +137,26 @@ except (ValueError, OSError, AttributeError):  # not POSIX: assume 4 KiB pages
     _PAGE = 4096
 
 
+def build_memory_from_env() -> float:
+    """TAMODEL_BUILD_MEMORY_MB if set (a number of MiB, 0 or more), else the default.
+
+    A value that is not one is bad input (exit 2), not silently the default: the user
+    set it to change something."""
+    from tamodel.errors import InputError
+
+    raw = os.environ.get(BUILD_MEMORY_ENV, "").strip()
+    if not raw:
+        return float(BUILD_MEMORY_MB)
+    try:
+        value = float(raw)
+    except ValueError:
+        value = float("nan")
+    if not value >= 0 or value == float("inf"):
+        raise InputError("environment", BUILD_MEMORY_ENV, "not a memory budget",
+                         expected="a number of MiB, 0 or more", found=raw)
+    return value
+
+
 class BuildMemory:
     """The build's memory budget: resident memory added since `start`, checked often.
 
@@ -146,11 +166,7 @@ class BuildMemory:
 
     def __init__(self, megabytes: float | None = None) -> None:
         if megabytes is None:
-            raw = os.environ.get(BUILD_MEMORY_ENV, "")
-            try:
-                megabytes = float(raw) if raw.strip() else float(BUILD_MEMORY_MB)
-            except ValueError:
-                megabytes = float(BUILD_MEMORY_MB)
+            megabytes = build_memory_from_env()
         self.megabytes = megabytes
         self.base = _resident_bytes()
 

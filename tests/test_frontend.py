@@ -386,3 +386,14 @@ def test_the_build_stops_at_its_memory_budget(tmp_path: Path,
     assert r.code == 3 and r.traceback is None, (r.code, r.stderr)
     errors = [ln for ln in r.stderr.splitlines() if ln.startswith("tamodel: error: ")]
     assert len(errors) == 1 and str(sc.path) in errors[0] and "build memory" in errors[0]
+
+
+@pytest.mark.parametrize("value", ["lots", "-5", "inf"])
+def test_a_bad_build_memory_budget_is_one_clear_error(tmp_path: Path, value: str,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    sc = load_scenario(fresh_scenario(tmp_path, 2))
+    monkeypatch.setenv(limits.BUILD_MEMORY_ENV, value)
+    r = run("check", sc.path)
+    assert r.code == 2 and r.traceback is None, (r.code, r.stderr)
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("tamodel: error: ")]
+    assert len(errors) == 1 and "TAMODEL_BUILD_MEMORY_MB" in errors[0] and value in errors[0]
