@@ -301,6 +301,11 @@ def verdicts(run: Run, properties: Sequence[str]) -> dict[str, dict[str, Any]]:
         elif run.trace.end == "violation" and name != "no_collision" and any(
                 x.property == "no_collision" for x in run.violations):
             out[name] = {"verdict": "unknown", "detail": "run stopped at an earlier violation"}
+        elif name == "no_livelock" and run.trace.end == "horizon":
+            # a run cut at the horizon neither ended nor repeated a state: one bounded run
+            # says nothing about a cycle (the program side answers the same)
+            out[name] = {"verdict": "unknown", "detail": "the run reached the horizon still "
+                         "going: neither ended nor repeated a state"}
         else:
             out[name] = {"verdict": "holds"}
     return out

@@ -434,3 +434,14 @@ def test_prove_stops_at_the_timeout_inside_one_wide_instant(tmp_path: Path) -> N
     assert data["stopped"] == "timeout"
     assert {v["verdict"] for v in data["properties"].values()} == {"unknown"}
     assert time.monotonic() - started < 8 + 10  # interpreter start-up and model build
+
+
+def test_simulate_does_not_claim_no_livelock_for_a_run_cut_at_the_horizon() -> None:
+    """merge-2's one run reaches the horizon with col still moving: no_livelock is
+    unknown for it (as `tamodel run` says), while a run that ends decides it."""
+    cut = ok_json(tamodel("simulate", "scenarios/merge-2.yaml", "--json"), code=1)
+    assert cut["end"] == "horizon"
+    assert cut["properties"]["no_livelock"]["verdict"] == "unknown"
+    ended = ok_json(tamodel("simulate", "scenarios/follow-2.yaml", "--json"))
+    assert ended["end"] == "finished"
+    assert ended["properties"]["no_livelock"]["verdict"] == "holds"
