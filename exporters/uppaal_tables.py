@@ -14,18 +14,9 @@ can take that. So, per export:
   over-approximation. Geometries of one direction whose crossing times overlap (one
   robot's nominal ± jitter, merged over robots) form one *class*; a class table
   `GCLASS[g]` maps each geometry to its class, and per class pair the window is the hull
-  of the windows of every duration pair in the classes, computed from two corners:
-
-  - two crossing robots a, b with progress u = clock_a/t_a, w = clock_b/t_b collide for
-    (u, w) in a set C that does not depend on the durations (C: the unit square where
-    |e + w·v - u·d| < distance), and C is convex; their clock difference is
-    u·t_a - w·t_b. For t_a in [la, ha], t_b in [lb, hb] every colliding difference is
-    >= the least one of (la, hb) and <= the greatest one of (ha, lb) (u, w >= 0), so
-    [LO(la, hb), HI(ha, lb)] holds every exact window. When a corner has no integer
-    window but C is not empty, the trivial bound (-hb or ha) stands in.
-  - a robot crossing past a standing one collides for progress u in an interval of
-    [0, 1], the same for every duration; the clock window (u1·t, u2·t) grows with t, so
-    [LO(l), HI(h)] holds every exact window of t in [l, h].
+  of the windows of every duration pair in the classes: `collision_windows.crossing_hull`
+  and `still_hull` (two corner windows each, exact; the argument is in that module and
+  DESIGN-NOTES "Jitter as duration cells"), the same hulls the z3 engine starts from.
 
   The export's header and the no_collision query's comment say so: a violation found by
   UPPAAL may be a false alarm, "satisfied" is sound. tests/test_uppaal.py checks the
@@ -41,7 +32,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from math import isqrt
 
-from tamodel.collision_windows import DIRECTIONS, crossing_deltas, still_window
+from tamodel.collision_windows import DIRECTIONS, crossing_hull, segments_apart, still_hull
 from tamodel.errors import InputError
 from tamodel.model.model import Model, NoCollision
 from tamodel.model.network import ConstTable, LazyValues
@@ -147,8 +138,8 @@ def _never_crossing(model: Model) -> dict[str, tuple[list[bool], int]]:
                         key = (da, db, ex, ey)
                         hit = memo.get(key)
                         if hit is None:
-                            hit = memo[key] = not segments_touch(
-                                DIRECTIONS[da], (ex, ey), DIRECTIONS[db], tags[tag])
+                            hit = memo[key] = segments_apart(
+                                DIRECTIONS[da], DIRECTIONS[db], (ex, ey), tags[tag])
                         far.append(hit)
         out[t.name] = (far, 1 if kind == "CWLO" else 0)
     return out
@@ -253,34 +244,6 @@ def _distance_classes(prop: NoCollision) -> dict[str, Fraction]:
     return {tag: d2 for d2, tag in tags.items()}
 
 
-def segments_touch(u: Vec, e: Vec, v: Vec, d2: Fraction) -> bool:
-    """Some u-progress and v-progress in [0,1] bring the centres closer than sqrt(d2):
-    the segments [0, u] and [e, e+v] (cells) come within that distance (exact)."""
-    def seg_point(p0: Vec, p1: Vec, q: Vec) -> Fraction:
-        dx, dy = p1[0] - p0[0], p1[1] - p0[1]
-        qx, qy = q[0] - p0[0], q[1] - p0[1]
-        ll = dx * dx + dy * dy
-        t = Fraction(qx * dx + qy * dy, ll) if ll else Fraction(0)
-        t = min(Fraction(1), max(Fraction(0), t))
-        rx, ry = qx - t * dx, qy - t * dy
-        return rx * rx + ry * ry
-
-    a0, a1 = (0, 0), u
-    b0, b1 = e, (e[0] + v[0], e[1] + v[1])
-
-    def orient(p: Vec, q: Vec, r: Vec) -> int:
-        x = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
-        return (x > 0) - (x < 0)
-
-    o1, o2 = orient(a0, a1, b0), orient(a0, a1, b1)
-    o3, o4 = orient(b0, b1, a0), orient(b0, b1, a1)
-    if o1 != o2 and o3 != o4 and d2 > 0:
-        return True  # proper crossing: distance 0
-    best = min(seg_point(a0, a1, b0), seg_point(a0, a1, b1),
-               seg_point(b0, b1, a0), seg_point(b0, b1, a1))
-    return best < d2
-
-
 def _cross_hull(classes: Sequence[tuple[int, int, int]], s: int, d2: Fraction,
                 low: bool) -> tuple[int, ...]:
     r = s // 2
@@ -296,14 +259,13 @@ def _cross_hull(classes: Sequence[tuple[int, int, int]], s: int, d2: Fraction,
 
 def _cross_bound(a: tuple[Vec, int, int], b: tuple[Vec, int, int], e: Vec, d2: Fraction,
                  low: bool) -> int:
+    """One end of the class pair's window hull (collision_windows.crossing_hull: exact,
+    from two corner windows); "never" is LO > HI, as the exact tables write it."""
     (u, la, ha), (v, lb, hb) = a, b
-    if not segments_touch(u, e, v, d2):
-        return 1 if low else 0  # never: LO > HI, as the exact tables write it
-    if low:
-        spans = crossing_deltas(u, la, v, hb, e, d2)
-        return spans[0][0] if spans else -hb
-    spans = crossing_deltas(u, ha, v, lb, e, d2)
-    return spans[-1][1] if spans else ha
+    w = crossing_hull(u, la, ha, v, lb, hb, e, d2)
+    if w is None:
+        return 1 if low else 0
+    return w[0] if low else w[1]
 
 
 def _still_hull(classes: Sequence[tuple[int, int, int]], s: int, d2: Fraction,
@@ -313,12 +275,9 @@ def _still_hull(classes: Sequence[tuple[int, int, int]], s: int, d2: Fraction,
     for d, lo, hi in classes:
         for ex in range(-r, r + 1):
             for ey in range(-r, r + 1):
-                w_lo = still_window(DIRECTIONS[d], lo, (ex, ey), d2)
-                w_hi = still_window(DIRECTIONS[d], hi, (ex, ey), d2)
-                if w_lo is None and w_hi is None:  # the progress interval is empty
-                    out.append(0 if low else -1)  # never, as the exact tables write it
-                elif low:
-                    out.append(w_lo[0] if w_lo is not None else 0)
+                w = still_hull(DIRECTIONS[d], lo, hi, (ex, ey), d2)
+                if w is None:  # the move never passes close: never, as the exact tables
+                    out.append(0 if low else -1)
                 else:
-                    out.append(w_hi[1] if w_hi is not None else hi)
+                    out.append(w[0] if low else w[1])
     return tuple(out)
