@@ -12,8 +12,8 @@ graph's acyclicity proves no_livelock (every robot's run is finite: DESIGN-NOTES
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
 
 from tamodel.engines.results import OutOfTime
 from tamodel.engines.robot_facts import FleetFacts, RobotFacts
@@ -61,10 +61,13 @@ def blockable(f: FleetFacts, r: RobotFacts, g: int, others: frozenset[int]) -> b
 
 
 def successors(f: FleetFacts, r: RobotFacts, s: Local,
-               others: frozenset[int] | None = None) -> Iterator[tuple[int, Local, int]]:
+               others: frozenset[int] | None = None,
+               gate: tuple[bool, bool] = (True, True)) -> Iterator[tuple[int, Local, int]]:
     """(kind, next state, choice) for every step the robot may take from s, whatever its
     record says (choice: the back-off index of a recover, else 0). With `others` (the
-    cells other robots can ever be in), a record that can never block is not assumed."""
+    cells other robots can ever be in), a record that can never block is not assumed;
+    `gate` = (the lane may be recorded blocked, the cell behind may be recorded
+    occupied) at this step and position, from the fleet's time-aware exploration."""
     if s.mode == FINAL:
         yield IDLE, s, 0
         return
@@ -75,7 +78,7 @@ def successors(f: FleetFacts, r: RobotFacts, s: Local,
             return
         nxt = Local(READY, s.g + 1, s.rb, f.rdir[s.g], replans=s.replans)
         yield MOVE, nxt, 0
-        if others is not None and not blockable(f, r, s.g, others):
+        if not gate[0] or (others is not None and not blockable(f, r, s.g, others)):
             return
         if s.mode != WAITING:
             yield WAIT, Local(WAITING, s.g, s.rb, s.head, 0, s.replans, s.g), 0
@@ -91,7 +94,7 @@ def successors(f: FleetFacts, r: RobotFacts, s: Local,
         yield BACK, Local(BACKING, s.g - 1, s.rb, s.head, 0, s.replans, s.bg, s.back - 1,
                           s.backed + 1), 0
     # not backing: forced when nothing is left, possible when the cell behind is recorded
-    if may_back and others is not None and f.cell(s.g - 1) not in others:
+    if may_back and (not gate[1] or (others is not None and f.cell(s.g - 1) not in others)):
         return
     route = f.detour_of(s.bg, s.backed)
     if s.replans < f.max_replans and route >= 0:
@@ -110,68 +113,193 @@ class Layers:
     longest: int  # steps on the longest path to a final state (-1: not computed)
     others: frozenset[int]  # cells the other robots can ever be in
     times: list[tuple[int, int]]  # earliest, latest time of each layer's decision
+    # per layer and state: (earliest, latest decision time, earliest arrival at its cell)
+    spans: list[dict[Local, tuple[int, int, int]]]
+    # per layer and position g: (may be recorded blocked, cell behind may be occupied);
+    # a position not listed has (True, True)
+    gates: list[dict[int, tuple[bool, bool]]] = field(default_factory=list)
+
+    def gate(self, s: int, g: int) -> tuple[bool, bool]:
+        if not self.gates:
+            return True, True
+        return self.gates[min(s, len(self.gates) - 1)].get(g, (True, True))
+
+    def successors(self, f: FleetFacts, r: RobotFacts, x: Local, s: int
+                   ) -> Iterator[tuple[int, Local, int]]:
+        """`successors` of state x at step s, as this exploration allowed them."""
+        return successors(f, r, x, self.others, self.gate(s, x.g))
+
+
+class Occupancy:
+    """When each robot can be *perceived* in each cell: merged time intervals per
+    (robot, cell), from its layers' time spans: from the half event of the move into
+    the cell (at least half a crossing before the earliest arrival) to the half event of
+    the move out (at most a turn and half a crossing after the latest decision). After
+    its last explored layer a robot may be anywhere in its route tree. An
+    over-approximation of every run, so a record it rules out is never seen."""
+
+    def __init__(self, f: FleetFacts, layers: dict[str, Layers]) -> None:
+        self.where: dict[str, dict[int, list[tuple[int, int]]]] = {}
+        for r in f.robots:
+            lay = layers[r.id]
+            # perceived from the half event of the move into the cell (>= arrival - half
+            # a crossing) to the half event of the move out (<= the decision + turn + half)
+            pad_in = (max(r.cross) + f.jitter) // 2 + 1
+            pad = max(r.turn) + (max(r.cross) + f.jitter + 1) // 2 + 1
+            raw: dict[int, list[tuple[int, int]]] = {}
+            last = len(lay.spans) - 1
+            for q, span in enumerate(lay.spans):
+                for x, (_lo, hi, since) in span.items():
+                    end = INF if x.mode == FINAL or q == last else hi + pad
+                    raw.setdefault(f.cell(x.g), []).append((since - pad_in, end))
+            tail = min((v[0] for v in lay.spans[last].values()), default=0) - pad
+            for b in f.collision.bodies:
+                if b.robot == r.id:
+                    for cx, cy in b.cells:
+                        raw.setdefault(cy * f.width + cx, []).append((tail, INF))
+            self.where[r.id] = {c: _merge(iv) for c, iv in raw.items()}
+
+    def seen(self, rid: str, cells: Iterable[int], lo: int, hi: int) -> bool:
+        """Some robot other than rid can be perceived in one of `cells` during [lo, hi]."""
+        for other, where in self.where.items():
+            if other == rid:
+                continue
+            for c in cells:
+                for a, b in where.get(c, ()):
+                    if a <= hi and lo <= b:
+                        return True
+        return False
+
+
+INF = 10**12
+
+
+def _merge(iv: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    iv.sort()
+    out = [iv[0]]
+    for a, b in iv[1:]:
+        if a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def explore_fleet(f: FleetFacts, depths: dict[str, int], deadline: float | None = None,
+                  rounds: int = 6) -> dict[str, Layers]:
+    """Every robot's layers, refined by when the others can be where (time-aware).
+
+    Round 0 is `explore` per robot (a record can block wherever another robot's route
+    tree reaches the lane). Each further round re-explores every robot with a position
+    blockable at a step only if another robot can be perceived in its lane during the
+    scan window of that step's time span (and the cell behind occupied likewise), the
+    others' whereabouts taken from the previous round. Every round over-approximates
+    every run (by induction on the rounds), so any round is sound; the layers shrink
+    monotonically and rounds stop at a fixpoint. With fixed phases and no jitter the
+    spans are tight and most positions of a sparse fleet become unblockable: the solver
+    then sees almost one run per robot."""
+    layers = {r.id: explore(f, r, depths[r.id], deadline=deadline) for r in f.robots}
+    for _ in range(rounds):
+        occ = Occupancy(f, layers)
+        nxt = {r.id: explore(f, r, depths[r.id], deadline=deadline, occupancy=occ)
+               for r in f.robots}
+        same = all(nxt[k].states == layers[k].states and nxt[k].gates == layers[k].gates
+                   for k in layers)
+        layers = nxt
+        if same:
+            break
+    return layers
 
 
 def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
-            deadline: float | None = None) -> Layers:
+            deadline: float | None = None, occupancy: Occupancy | None = None) -> Layers:
     """Layers 0..depth; with `graph`, also whether the whole control graph is acyclic and
-    its longest path (a DFS over every state: seconds on the thesis route trees)."""
+    its longest path (a DFS over every state: seconds on the thesis route trees). With
+    `occupancy`, a record can block (the cell behind be occupied) at a step only when
+    another robot can be perceived there during that step's scan window."""
     s0 = Local(INIT, r.start_g, r.start_g, r.head0)
     others = others_cells(f, r)
     layers: list[set[Local]] = [{s0}]
-    for _ in range(depth):
+    spans: list[dict[Local, tuple[int, int, int]]] = [_span0(f, r, layers[0])]
+    gates: list[dict[int, tuple[bool, bool]]] = []
+    for _ in range(depth + 1):
         if deadline is not None and time.monotonic() > deadline:
             raise OutOfTime
-        nxt: set[Local] = set()
-        for s in layers[-1]:
-            for _kind, t, _b in successors(f, r, s, others):
-                nxt.add(t)
-        layers.append(nxt)
+        gate: dict[int, tuple[bool, bool]] = {}
+        if occupancy is not None:
+            by_g: dict[int, tuple[int, int]] = {}
+            for x, (lo, hi, _since) in spans[-1].items():
+                old = by_g.get(x.g)
+                by_g[x.g] = (lo, hi) if old is None else (min(old[0], lo), max(old[1], hi))
+            for g, (lo, hi) in by_g.items():
+                cx, cy = f.rx[g], f.ry[g]
+                lane = [(cy + dy) * f.width + cx + dx for dx, dy in r.lanes[f.rdir[g]]
+                        if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height]
+                window = (lo - f.rate, hi)
+                gate[g] = (occupancy.seen(r.id, lane, *window),
+                           g == 0 or occupancy.seen(r.id, [f.cell(g - 1)], *window))
+        gates.append(gate)
+        if len(layers) > depth:
+            break
+        span = _span_step(f, r, spans[-1], others, gate)
+        layers.append(set(span))
+        spans.append(span)
     acyclic, longest = _longest(f, r, s0, others, deadline) if graph else (True, -1)
-    return Layers(layers, acyclic, longest, others, _time_bounds(f, r, layers, others))
+    times: list[tuple[int, int]] = []
+    for sp in spans:
+        times.append((min(v[0] for v in sp.values()), max(v[1] for v in sp.values()))
+                     if sp else times[-1])
+    return Layers(layers, acyclic, longest, others, times, spans,
+                  gates if occupancy is not None else [])
 
 
-def _time_bounds(f: FleetFacts, r: RobotFacts, layers: list[set[Local]],
-                 others: frozenset[int]) -> list[tuple[int, int]]:
-    """Earliest and latest time of each decision step, over every state of its layer.
-
-    Step 0 is the first scan (phase 0 .. rate-1, or the fixed phase); a move takes its
-    turn plus its crossing +- jitter (plus up to a scan period in scan_first mode), a
-    wait up to a period, every other step no time. The bounds tighten the solver's
-    search (each step's scan index lies in a known range); they are implied, not assumed.
-    """
-    rate, jit = f.rate, f.jitter
+def _span0(f: FleetFacts, r: RobotFacts, layer: set[Local]
+           ) -> dict[Local, tuple[int, int, int]]:
+    """The spans of layer 0: the first scan (phase 0 .. rate-1, or the fixed phase)."""
     lo0, hi0 = (r.phase, r.phase) if r.phase is not None else (
         0, (f.phase_choices - 1) * f.phase_step)
-    span: dict[Local, tuple[int, int]] = {s: (lo0, hi0) for s in layers[0]}
-    out = [(lo0, hi0)]
-    for layer in layers[1:]:
-        nxt: dict[Local, tuple[int, int]] = {}
-        for s, (lo, hi) in span.items():
-            for kind, t, _b in successors(f, r, s, others):
-                if kind == MOVE:
-                    turn = r.turn[rotation(s.head, f.rdir[s.g])]
-                    cross = r.cross[f.rdir[s.g] % 2]
-                    dlo, dhi = turn + cross - jit, turn + cross + jit
-                    if f.scan_first:
-                        dhi += rate - 1
-                elif kind == BACK:
-                    cross = r.cross[f.rdir[s.g - 1] % 2]
-                    dlo, dhi = cross - jit, cross + jit
-                elif kind == WAIT:
-                    dlo, dhi = (rate, rate) if s.mode == WAITING else (1, rate)
-                elif kind == REPLAN and f.scan_first:
-                    dlo, dhi = 1, rate
-                else:
-                    dlo, dhi = 0, 0
-                old = nxt.get(t)
-                cand = (lo + dlo, hi + dhi)
-                nxt[t] = cand if old is None else (min(old[0], cand[0]), max(old[1], cand[1]))
-        span = nxt
-        out.append((min(v[0] for v in span.values()), max(v[1] for v in span.values()))
-                   if span else out[-1])
-        assert set(span) == layer
-    return out
+    return {s: (lo0, hi0, 0) for s in layer}
+
+
+def _span_step(f: FleetFacts, r: RobotFacts, span: dict[Local, tuple[int, int, int]],
+               others: frozenset[int], gate: dict[int, tuple[bool, bool]]
+               ) -> dict[Local, tuple[int, int, int]]:
+    """Earliest and latest time of the next decision step, per state of the next layer,
+    and the earliest time the robot can have arrived at that state's cell (it stands
+    there since).
+
+    A move takes its turn plus its crossing +- jitter (plus up to a scan period in
+    scan_first mode), a wait up to a period, every other step no time. The bounds tighten
+    the solver's search (each step's scan index lies in a known range) and let the
+    no_collision encoding skip the pairs of steps that cannot meet in time; they are
+    implied by the step semantics, never assumed. With fixed phases and no jitter a
+    state's span is exact per path, so pruning by them is sharp.
+    """
+    rate, jit = f.rate, f.jitter
+    nxt: dict[Local, tuple[int, int, int]] = {}
+    for s, (lo, hi, since) in span.items():
+        for kind, t, _b in successors(f, r, s, others, gate.get(s.g, (True, True))):
+            if kind == MOVE:
+                turn = r.turn[rotation(s.head, f.rdir[s.g])]
+                cross = r.cross[f.rdir[s.g] % 2]
+                dlo, dhi = turn + cross - jit, turn + cross + jit
+                if f.scan_first:
+                    dhi += rate - 1
+            elif kind == BACK:
+                cross = r.cross[f.rdir[s.g - 1] % 2]
+                dlo, dhi = cross - jit, cross + jit
+            elif kind == WAIT:
+                dlo, dhi = (rate, rate) if s.mode == WAITING else (1, rate)
+            elif kind == REPLAN and f.scan_first:
+                dlo, dhi = 1, rate
+            else:
+                dlo, dhi = 0, 0
+            old = nxt.get(t)
+            # a move's arrival is at least lo + dlo (scan_first only delays the step)
+            cand = (lo + dlo, hi + dhi, lo + dlo if kind in (MOVE, BACK) else since)
+            nxt[t] = cand if old is None else (min(old[0], cand[0]), max(old[1], cand[1]),
+                                               min(old[2], cand[2]))
+    return nxt
 
 
 def _longest(f: FleetFacts, r: RobotFacts, s0: Local, others: frozenset[int],

@@ -58,8 +58,8 @@ from tamodel.engines.local import (
     Layers,
     Local,
     explore,
+    explore_fleet,
     rotation,
-    successors,
 )
 from tamodel.engines.results import (
     CheckResult,
@@ -183,6 +183,9 @@ class Encoding:
         self.robots = [RobotUnrolling(self, r, layers[r.id], depths[r.id]) for r in f.robots]
         self.big = horizon + 1
         self._vis_cache: dict[tuple[int], list[dict[int, tuple[int, int] | list[int]]]] = {}
+        self._window_cache: dict[tuple[int, int], dict[tuple[int, int], tuple[int, int]]] = {}
+        self._stand_cache: dict[tuple[int, int], dict[int, tuple[int, int, int, int]]] = {}
+        self._cells_cache: dict[int, list[set[int]]] = {}
         for u in self.robots:
             self._cells(u)
         for u in self.robots:
@@ -219,6 +222,17 @@ class Encoding:
                 self.add(st.t >= u.steps[s - 1].t)
             lo, hi = u.layers.times[min(s, len(u.layers.times) - 1)]
             self.add(st.t >= lo, st.t <= hi)
+            # the same bounds per route position: implied, but they let the solver refute
+            # a far-fetched timing from g alone (measured 3-6x faster on the congested
+            # no_collision queries, where per-(g, mode, waits) bounds were slower)
+            by_g: dict[int, tuple[int, int]] = {}
+            for x, (xlo, xhi, _since) in u.layers.spans[min(s, len(u.layers.spans) - 1)].items():
+                old = by_g.get(x.g)
+                by_g[x.g] = (xlo, xhi) if old is None else (min(old[0], xlo), max(old[1], xhi))
+            if len(by_g) > 1:
+                for g, (glo, ghi) in sorted(by_g.items()):
+                    if glo > lo or ghi < hi:
+                        self.add(z3.Implies(st.g == g, z3.And(st.t >= glo, st.t <= ghi)))
             self.add(st.x == lookup(st.g, gs, lambda g: f.rx[g]),
                      st.y == lookup(st.g, gs, lambda g: f.ry[g]))
 
@@ -228,7 +242,7 @@ class Encoding:
         for s in range(u.depth):
             st, nx = u.steps[s], u.steps[s + 1]
             dom = u.domain(s)
-            kinds = {k for x in dom for k, _t, _b in successors(f, r, x, u.layers.others)}
+            kinds = {k for x in dom for k, _t, _b in u.layers.successors(f, r, x, s)}
             for k in (DONE, MOVE, WAIT, RECOVER, BACK, REPLAN, STUCK, IDLE):
                 st.kind[k] = z3.Bool(f"{p}k{k}_{s}") if k in kinds else z3.BoolVal(False)
             self.add(z3.PbEq([(st.kind[k], 1) for k in kinds], 1) if len(kinds) > 1
@@ -292,13 +306,36 @@ class Encoding:
              ) -> tuple[z3.ArithRef, z3.ArithRef, z3.ArithRef]:
         """The robot's own perceived cell and heading at its scan `sigma` (before step s)."""
         x, y, h = u.steps[0].x, u.steps[0].y, u.steps[0].head
+        sig_lo, sig_hi = self._sigma_bounds(u, s)
         for q in range(s):
             st, nx = u.steps[q], u.steps[q + 1]
             assert st.ht is not None and st.he is not None
-            x = z3.If(st.ht <= sigma, nx.x, x)
-            y = z3.If(st.ht <= sigma, nx.y, y)
-            h = z3.If(st.he <= 2 * sigma, nx.head, h)
+            # a step's change that the asserted time bounds place surely before (after)
+            # every possible scan time is taken (dropped) outright: the chain then spans
+            # only the few steps near the scan, not the whole prefix
+            ht_lo, ht_hi = self._ht_bounds(u, q)
+            if ht_hi <= sig_lo:
+                x, y = nx.x, nx.y
+            elif ht_lo <= sig_hi:
+                x = z3.If(st.ht <= sigma, nx.x, x)
+                y = z3.If(st.ht <= sigma, nx.y, y)
+            if 2 * ht_hi + 1 <= 2 * sig_lo:
+                h = nx.head
+            elif 2 * ht_lo - 1 <= 2 * sig_hi:
+                h = z3.If(st.he <= 2 * sigma, nx.head, h)
         return x, y, h
+
+    def _sigma_bounds(self, u: RobotUnrolling, s: int) -> tuple[int, int]:
+        """Bounds of the scan time step s reads (t - rate < sigma <= t)."""
+        lo, hi = u.layers.times[min(s, len(u.layers.times) - 1)]
+        return lo - self.f.rate + 1, hi
+
+    def _ht_bounds(self, u: RobotUnrolling, q: int) -> tuple[int, int]:
+        """Bounds of step q's change time `ht` (and of `he` / 2, up to one), implied by the
+        asserted bounds of t: t <= ht <= t + turn + (crossing + jitter + 1) / 2."""
+        lo, hi = u.layers.times[min(q, len(u.layers.times) - 1)]
+        r = u.r
+        return lo, hi + max(r.turn) + (max(r.cross) + self.f.jitter + 1) // 2 + 1
 
     def _neighbourhood(self, u: RobotUnrolling, s: int) -> set[int]:
         """Cells whose occupant can block step s (lane of the next move, or the cell behind)."""
@@ -320,10 +357,24 @@ class Encoding:
                 near_cells: set[int]) -> tuple[z3.BoolRef, z3.ArithRef, z3.ArithRef] | None:
         """(near, x, y): robot v's perceived cell at sigma, when it can matter to step s."""
         f = self.f
-        cells_after = [{f.cell(x.g) for x in v.domain(q + 1)} for q in range(v.depth)]
-        init_cells = {f.cell(x.g) for x in v.domain(0)}
-        rel = [q for q in range(v.depth) if cells_after[q] & near_cells]
-        init_rel = bool(init_cells & near_cells)
+        cached = self._cells_cache.get(v.r.k)
+        if cached is None:
+            cached = [{f.cell(g) for g in {x.g for x in v.domain(q)}}
+                      for q in range(v.depth + 1)]
+            self._cells_cache[v.r.k] = cached
+        cells_after = cached[1:]
+        init_cells = cached[0]
+        sig_lo, sig_hi = self._sigma_bounds(u, s)
+
+        def may_hold(q: int) -> bool:
+            """v's cell after step q can be its perceived cell at some possible sigma."""
+            if self._ht_bounds(v, q)[0] > sig_hi:
+                return False
+            return q + 1 >= v.depth or self._ht_bounds(v, q + 1)[1] > sig_lo
+
+        rel = [q for q in range(v.depth) if cells_after[q] & near_cells and may_hold(q)]
+        init_rel = bool(init_cells & near_cells) and (
+            v.depth == 0 or self._ht_bounds(v, 0)[1] > sig_lo)
         if not rel and not init_rel:
             return None
         rx = z3.Int(f"rec_{u.p}{s}_{v.r.id}_x")
@@ -426,6 +477,16 @@ class Encoding:
                     behind.append(z3.And(seen, rx == bx, ry == by))
             is_blocked = z3.Or(*blocked) if blocked else z3.BoolVal(False)
             occupied = z3.Or(*behind) if behind else z3.BoolVal(False)
+            # where the fleet's time-aware exploration found no robot can be recorded (in
+            # the lane, behind), the record is not read: the step then follows exactly the
+            # successors its layers were built with, whatever a record beyond the valid
+            # prefix says (so such steps stay satisfiable, and inside the layers)
+            never = {g for g in g_fwd if not u.layers.gate(s, g)[0]}
+            if never and blocked:
+                is_blocked = z3.And(z3.Not(member(st.g, never)), is_blocked)
+            never_b = {g for g in g_back if not u.layers.gate(s, g)[1]}
+            if never_b and behind:
+                occupied = z3.And(z3.Not(member(st.g, never_b)), occupied)
             at_goal = member(st.g, {g for g in gs if f.cell(g) in r.goal})
             k = st.kind
             m = st.mode
@@ -529,21 +590,92 @@ class Encoding:
         return out
 
     def no_collision(self) -> z3.BoolRef:
-        terms: list[z3.BoolRef] = []
+        parts = self.no_collision_parts()
+        return z3.Or(*parts) if parts else z3.BoolVal(False)
+
+    def no_collision_parts(self) -> list[z3.BoolRef]:
+        """One disjunction per pair of robots that can meet: a collision is a model of any.
+        Asked one pair at a time they are decided much faster than as one Or (measured on
+        random-32-32-10-n4: the single query timed out at 54 s, the pairs took 2-17 s each),
+        as each query's preprocessing then cuts the unrolling to what that pair needs."""
+        parts: list[z3.BoolRef] = []
         col = self.f.collision
         for ia in range(len(self.robots)):
             for ib in range(ia + 1, len(self.robots)):
                 d2 = col.distance2[ia][ib]
-                terms += self._pair(self.robots[ia], self.robots[ib], d2)
-        return z3.Or(*terms) if terms else z3.BoolVal(False)
+                terms = self._pair(self.robots[ia], self.robots[ib], d2)
+                if terms:
+                    parts.append(z3.Or(*terms))
+        return parts
 
     def _moves(self, u: RobotUnrolling, s: int) -> list[tuple[int, int]]:
-        out = set()
+        """The moves (g, g') step s can make whose crossing can start by the horizon."""
+        return sorted(g for g, (lo, _hi) in self._windows(u, s).items() if lo <= self.horizon)
+
+    def _windows(self, u: RobotUnrolling, s: int) -> dict[tuple[int, int], tuple[int, int]]:
+        """Per move (g, g') step s can make: (earliest crossing start, latest arrival),
+        from the control graph's per-state time spans (tamodel.engines.local). A move's
+        crossing occupies [cs, arrival] and two crossings collide only while both cross
+        (crossing_deltas lies in [-tb, ta]), so disjoint windows cannot collide."""
+        key = (u.r.k, s)
+        got = self._window_cache.get(key)
+        if got is not None:
+            return got
+        f, r = self.f, u.r
+        out: dict[tuple[int, int], tuple[int, int]] = {}
+        spans = u.layers.spans[min(s, len(u.layers.spans) - 1)]
         for x in u.domain(s):
-            for kind, t, _b in successors(self.f, u.r, x, u.layers.others):
-                if kind in (MOVE, BACK):
-                    out.add((x.g, t.g))
-        return sorted(out)
+            lo, hi, _since = spans[x]
+            for kind, t, _b in u.layers.successors(f, r, x, s):
+                if kind == MOVE:
+                    turn = r.turn[rotation(x.head, f.rdir[x.g])]
+                    w = (lo + turn, hi + turn + r.cross[f.rdir[x.g] % 2] + f.jitter)
+                elif kind == BACK:
+                    w = (lo, hi + r.cross[f.rdir[x.g - 1] % 2] + f.jitter)
+                else:
+                    continue
+                old = out.get((x.g, t.g))
+                out[(x.g, t.g)] = w if old is None else (min(old[0], w[0]), max(old[1], w[1]))
+        self._window_cache[key] = out
+        return out
+
+    def _stands(self, u: RobotUnrolling, s: int) -> dict[int, tuple[int, int, int, int]]:
+        """Per position g of step s: bounds (lo1, hi1, lo2, hi2) of the two standing
+        segments `_pair` asks about, [sa, t] (since the last arrival up to this decision)
+        and [t, sb] (from it to the next crossing start or step; unbounded when the
+        robot can be final here)."""
+        key = (u.r.k, s)
+        got = self._stand_cache.get(key)
+        if got is not None:
+            return got
+        f, r = self.f, u.r
+        spans = u.layers.spans[min(s, len(u.layers.spans) - 1)]
+        longest = max(f.rate, max(r.turn)) + f.rate
+        out: dict[int, tuple[int, int, int, int]] = {}
+        for x in u.domain(s):
+            lo, hi, since = spans[x]
+            final = x.mode == FINAL or s >= u.depth or any(
+                k in (DONE, STUCK, IDLE) for k, _t, _b in u.layers.successors(f, r, x, s))
+            w = (since, hi, lo, 10**12 if final else hi + longest)
+            old = out.get(x.g)
+            out[x.g] = w if old is None else (min(old[0], w[0]), max(old[1], w[1]),
+                                              min(old[2], w[2]), max(old[3], w[3]))
+        self._stand_cache[key] = out
+        return out
+
+    def _meet(self, a: RobotUnrolling, sa: int, ma: tuple[int, int], b: RobotUnrolling,
+              sb: int, mb: tuple[int, int]) -> bool:
+        """Two crossings' windows overlap, starting by the horizon (else they cannot meet)."""
+        la, ha = self._windows(a, sa)[ma]
+        lb, hb = self._windows(b, sb)[mb]
+        return la <= hb and lb <= ha and max(la, lb) <= self.horizon
+
+    def _passes(self, u: RobotUnrolling, su: int, mu: tuple[int, int], v: RobotUnrolling,
+                sv: int, gv: int) -> bool:
+        """u's crossing window overlaps a standing segment of v at step sv at gv."""
+        lo, hi = self._windows(u, su)[mu]
+        lo1, hi1, lo2, hi2 = self._stands(v, sv)[gv]
+        return lo <= self.horizon and ((lo <= hi1 and hi >= lo1) or (lo <= hi2 and hi >= lo2))
 
     def _durations(self, u: RobotUnrolling, g: int, g2: int) -> range:
         f = self.f
@@ -593,6 +725,8 @@ class Encoding:
                     pa, pa2 = xy(ga), xy(ga2)
                     uvec = (pa2[0] - pa[0], pa2[1] - pa[1])
                     for gb, gb2 in moves_b[sb]:
+                        if not self._meet(a, sa, (ga, ga2), b, sb, (gb, gb2)):
+                            continue
                         self.tick()
                         pb, pb2 = xy(gb), xy(gb2)
                         e = (pb[0] - pa[0], pb[1] - pa[1])
@@ -632,6 +766,8 @@ class Encoding:
                         pu, pu2 = xy(gu), xy(gu2)
                         uvec = (pu2[0] - pu[0], pu2[1] - pu[1])
                         for gv in stand_v[sv]:
+                            if not self._passes(u, su, (gu, gu2), v, sv, gv):
+                                continue
                             self.tick()
                             pv = xy(gv)
                             e = (pv[0] - pu[0], pv[1] - pu[1])
@@ -664,6 +800,7 @@ class Encoding:
 class Query:
     name: str
     term: z3.BoolRef
+    parts: list[z3.BoolRef] | None = None  # term = Or(parts), asked one part at a time
 
 
 class TimestampBmc:
@@ -697,14 +834,15 @@ class TimestampBmc:
         if bound is not None:
             depths = {k: min(v, bound) for k, v in depths.items()}
         covered = False
+        starved: list[str] = []
         rounds = 0
         stats: dict[str, object] = {}
         while open_props and not stopped:
             rounds += 1
             tb = time.monotonic()
             try:
-                layers = {r.id: explore(f, r, depths[r.id] + 1, deadline=deadline)
-                          for r in f.robots}
+                layers = explore_fleet(f, {r.id: depths[r.id] + 1 for r in f.robots},
+                                       deadline)
                 enc = Encoding(self.model, f, layers, depths, self.horizon, deadline)
                 queries = self._queries(enc, open_props)
             except OutOfTime:
@@ -729,7 +867,7 @@ class TimestampBmc:
                 tq = time.monotonic()
                 share = None if deadline is None else \
                     tq + (deadline - tq) / (len(queries) - k + 1)
-                r, solver = self._check(base, q.term, share)
+                r, solver = self._check_query(base, q, share)
                 self.progress(f"  {q.name}: {r} in {time.monotonic() - tq:.2f} s")
                 if r is None:
                     starved.append(q.name)
@@ -738,7 +876,10 @@ class TimestampBmc:
                     open_props.remove(q.name)
             if starved:
                 stopped = "timeout"
-            if stopped or not open_props:
+            # a query that ran out of time does not waste the others' answers: the
+            # coverage query (its share of the time was kept) can still make every
+            # unsat one hold for the horizon
+            if not open_props or (stopped and set(starved) >= set(open_props)):
                 break
             # one query for all robots: unsat = every run covered to the horizon; a model
             # names the robots that ran short in it (others, if any, show next round)
@@ -751,6 +892,8 @@ class TimestampBmc:
                 break
             if r == z3.unsat:
                 covered = True
+                break
+            if stopped:
                 break
             model = solver.model()
             short = [rid for rid, term in cov.items()
@@ -769,7 +912,7 @@ class TimestampBmc:
                 break
         depth = max(depths.values()) if depths else 0
         for name in [p for p in self.props if p not in verdicts]:
-            if covered:
+            if covered and name not in starved:
                 verdicts[name] = PropertyVerdict(
                     name, "holds", depth, "horizon",
                     detail=f"proved for the horizon {self.horizon} ms: every run of every "
@@ -806,9 +949,45 @@ class TimestampBmc:
         return f.rlen[route0] + 3
 
     def _queries(self, enc: Encoding, props: list[str]) -> list[Query]:
-        make = {"no_collision": enc.no_collision, "no_stuck": enc.no_stuck,
-                "all_reach": enc.all_reach, "in_free_space": enc.in_free_space}
-        return [Query(p, make[p]()) for p in props]
+        make = {"no_stuck": enc.no_stuck, "all_reach": enc.all_reach,
+                "in_free_space": enc.in_free_space}
+        out = []
+        for p in props:
+            if p == "no_collision":
+                parts = enc.no_collision_parts()
+                out.append(Query(p, z3.Or(*parts) if parts else z3.BoolVal(False), parts))
+            else:
+                out.append(Query(p, make[p]()))
+        return out
+
+    def _check_query(self, base: list[z3.BoolRef], q: Query, deadline: float | None
+                     ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
+        """`_check` of the query, one part at a time when it has parts: the first sat part
+        is the answer; unsat when every part is. Each part first gets an equal share of
+        the time; the parts that ran out then share what is left (one hard pair must not
+        keep an easy pair's collision from being found)."""
+        if not q.parts:
+            return self._check(base, q.term, deadline)
+        todo = list(q.parts)
+        solver = z3.SolverFor("QF_LIA")
+        for last_pass in (False, True):
+            late = []
+            for k, part in enumerate(todo):
+                now = time.monotonic()
+                share = None if deadline is None else now + (deadline - now) / (len(todo) - k)
+                r, solver = self._check(base, part, share)
+                self.progress(f"    part {k + 1}/{len(todo)}: {r} in "
+                              f"{time.monotonic() - now:.2f} s")
+                if r == z3.sat:
+                    return r, solver
+                if r is None:
+                    late.append(part)
+            if not late:
+                return z3.unsat, solver
+            if last_pass or deadline is None or time.monotonic() >= deadline:
+                break
+            todo = late
+        return None, solver
 
     def _check(self, base: list[z3.BoolRef], term: z3.BoolRef, deadline: float | None
                ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
