@@ -211,12 +211,25 @@ def explore_fleet(f: FleetFacts, depths: dict[str, int], deadline: float | None 
     return layers
 
 
+def depth_to_cover(f: FleetFacts, r: RobotFacts, layers: dict[str, Layers], horizon: int,
+                   cap: int, deadline: float | None = None) -> int:
+    """The fewest steps after which every state of r's layers (explored further, with the
+    others' whereabouts from `layers`) is final or past the horizon: an unrolling that
+    deep covers r to the horizon (`cap` if none up to it). Sound, as the layers
+    over-approximate every run."""
+    lay = explore(f, r, cap, deadline=deadline, occupancy=Occupancy(f, layers),
+                  horizon=horizon)
+    return len(lay.states) - 1
+
+
 def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
-            deadline: float | None = None, occupancy: Occupancy | None = None) -> Layers:
+            deadline: float | None = None, occupancy: Occupancy | None = None,
+            horizon: int | None = None) -> Layers:
     """Layers 0..depth; with `graph`, also whether the whole control graph is acyclic and
     its longest path (a DFS over every state: seconds on the thesis route trees). With
     `occupancy`, a record can block (the cell behind be occupied) at a step only when
-    another robot can be perceived there during that step's scan window."""
+    another robot can be perceived there during that step's scan window. With `horizon`,
+    exploring stops at the first layer whose every state is final or past it."""
     s0 = Local(INIT, r.start_g, r.start_g, r.head0)
     others = others_cells(f, r)
     layers: list[set[Local]] = [{s0}]
@@ -239,7 +252,8 @@ def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
                 gate[g] = (occupancy.seen(r.id, lane, *window),
                            g == 0 or occupancy.seen(r.id, [f.cell(g - 1)], *window))
         gates.append(gate)
-        if len(layers) > depth:
+        if len(layers) > depth or (horizon is not None and all(
+                x.mode == FINAL or lo > horizon for x, (lo, _h, _s) in spans[-1].items())):
             break
         span = _span_step(f, r, spans[-1], others, gate)
         layers.append(set(span))

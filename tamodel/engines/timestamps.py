@@ -57,6 +57,7 @@ from tamodel.engines.local import (
     WAITING,
     Layers,
     Local,
+    depth_to_cover,
     explore,
     explore_fleet,
     rotation,
@@ -900,7 +901,17 @@ class TimestampBmc:
                      if z3.is_true(model.eval(term, model_completion=True))]
             # every robot's run is finite (its control graph is acyclic, DESIGN-NOTES), so
             # deepening ends with the coverage query unsat
-            grow = {rid: depths[rid] + max(4, depths[rid] // 2) for rid in short}
+            # as deep as the time-aware layers say covers the robot, when that is less
+            grow = {}
+            try:
+                for r in f.robots:
+                    if r.id in short:
+                        step = depths[r.id] + max(4, depths[r.id] // 2)
+                        need = depth_to_cover(f, r, layers, self.horizon, step + 1, deadline)
+                        grow[r.id] = max(depths[r.id] + 1, min(step, need))
+            except OutOfTime:
+                stopped = "timeout"
+                break
             if bound is not None:
                 grow = {k: min(v, bound) for k, v in grow.items()}
                 if all(grow[rid] == depths[rid] for rid in short):
