@@ -87,6 +87,7 @@ def test_negative_time_is_rejected() -> None:
                                  ((F(0), F(0)), (F(0), F(0)), F(0)))
 
 
+@pytest.mark.xdist_group("thesis-working-noisy")  # the worker that builds it
 def test_collision_report_names_contact_and_closest_approach() -> None:
     """A noisy thesis collision (seed 1): the contact is at the limit, the moves go closer."""
     sc = load_scenario(SCENARIOS / "thesis-working-noisy.yaml")

@@ -95,6 +95,7 @@ def test_the_predicate_flags_what_the_exact_test_finds(name: str, seeds: range) 
         assert contacts and flags
 
 
+@pytest.mark.xdist_group("thesis-nonworking-noisy")  # the worker that builds it
 def test_window_tables_are_lazy_and_bounded() -> None:
     net = system("thesis-nonworking-noisy").network
     windows = {t.name: t for t in net.tables if t.name.startswith(("CW", "SW"))}

@@ -113,6 +113,7 @@ def test_z3_solves_for_the_backoff_choices_that_strand_a_robot(tmp_path: Path) -
     assert_replays(sys_, r, tmp_path)
 
 
+@pytest.mark.xdist_group("thesis-nonworking-noisy")  # the worker that builds it
 def test_z3_timeout_is_a_verdict() -> None:
     r = Bmc(system("thesis-nonworking-noisy").model, ["no_stuck"]).check_until(None, 2)
     assert verdicts(r) == {"no_stuck": "unknown"} and r.stopped == "timeout"
@@ -158,6 +159,7 @@ def test_thesis_noisy_cases_collide_and_the_collision_replays(
     assert_replays(sys_, r, tmp_path)
 
 
+@pytest.mark.xdist_group("warehouse-10")  # the worker that builds it
 def test_cli_replays_a_counterexample_that_passes_an_earlier_collision(tmp_path: Path) -> None:
     """warehouse-10 collides at 15.1 s; the no_stuck trace (27.3 s) must replay past that."""
     import json

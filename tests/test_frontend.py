@@ -317,6 +317,7 @@ def test_one_planning_grid_per_inflation_shared() -> None:
     assert np.array_equal(planning_grid(sc.map, 0.3), inflate(~sc.map.free_mask(), 2))
 
 
+@pytest.mark.xdist_group("thesis-working-noisy")  # the worker that builds it
 def test_a_case_and_its_noisy_variant_share_their_route_trees() -> None:
     plain = system.build_system(load_scenario(SCENARIOS / "thesis-working.yaml"))
     noisy = system.build_system(load_scenario(SCENARIOS / "thesis-working-noisy.yaml"))
@@ -326,6 +327,7 @@ def test_a_case_and_its_noisy_variant_share_their_route_trees() -> None:
     assert sum(len(t.routes) for t in plain.trees.values()) == 2769
 
 
+@pytest.mark.xdist_group("nav2-depot-10")  # the worker that builds it
 def test_goal_and_free_tables_are_sized_by_reach() -> None:
     sc = load_scenario(SCENARIOS / "nav2-depot-10.yaml")
     built = system.build_system(sc)

@@ -269,6 +269,11 @@ def test_subprocess_exit_codes(tmp_path: Path) -> None:
     assert r.stderr.count("tamodel: error:") == 1
     r = shell("bmc", path, "--timeout", "inf")
     assert r.returncode == 2 and "Traceback" not in r.stderr
+    # a budget that runs out: verdict unknown, exit 3 (the cheapest way to it: 50 states)
+    r = shell("bmc", REPO / "scenarios" / "small-merge-any.yaml", "--engine", "explicit",
+              "--max-states", "50", "--property", "in_free_space", "--out", tmp_path)
+    assert r.returncode == 3 and "Traceback" not in r.stderr, (r.returncode, r.stderr)
+    assert "in_free_space  UNKNOWN" in r.stdout, r.stdout
 
 
 # ---- budgets: time, states, Ctrl-C ---------------------------------------------------------

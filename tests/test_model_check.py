@@ -122,6 +122,7 @@ def test_every_property_is_model_data_once() -> None:
     assert {(m.end, m.start) for m in body.moves} == {(m.start, m.end) for m in body.moves}
 
 
+@pytest.mark.xdist_group("thesis-nonworking-noisy")  # the worker that builds it
 def test_jitter_is_a_duration_range_not_a_move_per_millisecond() -> None:
     model = system("thesis-nonworking-noisy").model
     collisions = model.prop("no_collision")

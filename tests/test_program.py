@@ -104,6 +104,7 @@ def test_noisy_counterexample_collides_in_the_program(name: str, seed: int,
     assert result.agree
 
 
+@pytest.mark.xdist_group("thesis-nonworking-noisy")  # the worker that builds it
 def test_sync_cli_replays_a_trace(tmp_path: Path) -> None:
     trace = tmp_path / "cex.json"
     sim = inprocess.run("simulate", SCENARIOS / "thesis-nonworking-noisy.yaml", "--seed", "11",
@@ -121,6 +122,7 @@ def test_sync_cli_replays_a_trace(tmp_path: Path) -> None:
     assert data["comparison"]["event"]["same"] is True
 
 
+@pytest.mark.xdist_group("thesis-nonworking-noisy")  # the worker that builds it
 def test_sync_names_the_divergence_when_the_program_avoids_it() -> None:
     """Seed 0's model collision (r1 & r3 at 4562.9 ms) does not happen in the program: its
     laser hits r3's body in (25,15), a cell of r1's lane, while the model records r3 in the
@@ -140,6 +142,7 @@ def test_sync_names_the_divergence_when_the_program_avoids_it() -> None:
     assert data["comparison"]["event"]["same"] is False
 
 
+@pytest.mark.xdist_group("thesis-working-noisy")  # the worker that builds it
 def test_trace_choices_reach_the_program() -> None:
     sc, model = _model_run("thesis-working-noisy", 2)
     choices = TraceChoices(sc, model.trace)

@@ -1,10 +1,11 @@
 """`tamodel simulate --replay`: a random run's trace re-runs to the same final state.
 
-Through the real command line (a subprocess, as a user or CI would run it): a trace
-written by `--trace` replays with the original exit code and says so; a trace from
-another scenario (one speed changed) is refused as bad input (exit 2) naming the
-scenario hash mismatch, never with a traceback; an edited trace is reported as not
-reproduced; an impossible recorded choice is bad input.
+Through the command line (in-process, tests/inprocess.py: the code a shell runs, with
+one shared model build; one replay of each outcome also runs the real program, to pin
+the exit code a shell sees): a trace written by `--trace` replays with the original
+exit code and says so; a trace from another scenario (one speed changed) is refused as
+bad input (exit 2) naming the scenario hash mismatch, never with a traceback; an edited
+trace is reported as not reproduced; an impossible recorded choice is bad input.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import inprocess
 import pytest
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -23,6 +25,15 @@ SCENARIO = SCENARIOS / "small-merge-any.yaml"  # phase any + jitter: every run h
 
 
 def tamodel(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    """`tamodel ARGS` in this process; an exception escaping main() fails the test."""
+    done = inprocess.run(*args)
+    assert done.traceback is None, done.traceback
+    return subprocess.CompletedProcess(list(map(str, args)), done.code, done.stdout,
+                                       done.stderr)
+
+
+def tamodel_process(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    """The real program, `python -m tamodel ARGS`."""
     return subprocess.run([sys.executable, "-m", "tamodel", *map(str, args)],
                           capture_output=True, text=True, timeout=120, check=False)
 
@@ -51,7 +62,7 @@ def test_random_run_replays_to_the_same_outcome(tmp_path: Path, seed: int, code:
     saved = json.loads(trace.read_text())
     assert saved["format"] == "tamodel-trace" and saved["choices"]
 
-    text = tamodel("simulate", SCENARIO, "--replay", trace)
+    text = tamodel_process("simulate", SCENARIO, "--replay", trace)
     assert text.returncode == rc, text.stderr
     assert "replay: reproduced the trace exactly" in text.stdout
 

@@ -48,6 +48,7 @@ def test_value_sets_contain_every_value_the_solver_allows(name: str, steps: int)
     assert checked > 0
 
 
+@pytest.mark.xdist_group("thesis-nonworking-noisy")  # the worker that builds it
 def test_far_apart_robots_skip_the_exact_collision_test() -> None:
     """thesis-nonworking-noisy's first instant has symbolic phases, and its robots start
     at least ten cells apart: most pairs must be found apart from their value sets (the

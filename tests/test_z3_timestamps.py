@@ -6,6 +6,11 @@ asks both engines every property: wherever both decide, the verdicts must be equ
 and every z3 counterexample is replayed by the interpreter inside the engine (an
 EngineError otherwise). The scenarios are plain `random.Random(seed)` draws, so a
 failure names its seed.
+
+The seeds are dealt into GROUPS interleaved groups (seed % GROUPS), each an xdist group
+(one worker, in order) with its own tally test after it: each group must reach its
+share of the thresholds (rounded up), so the whole run reaches at least the old
+whole-run thresholds, and the groups run in parallel on the suite's workers.
 """
 
 from __future__ import annotations
@@ -38,6 +43,9 @@ FREE = [(c, len(ROOM) - 1 - r) for r, row in enumerate(ROOM) for c, ch in enumer
         if ch == "."]
 PROPS = ["no_collision", "in_free_space", "all_reach", "no_stuck", "no_livelock"]
 SEEDS = range(54)
+GROUPS = 3
+# whole-run thresholds: valid draws, compared violated and compared holds/proved verdicts
+MIN_SCENARIOS, MIN_VIOLATED, MIN_HOLDS = 50, 8, 100
 
 
 @pytest.fixture(scope="module")
@@ -92,10 +100,15 @@ def load(doc: dict[str, Any], d: Path) -> Any:
     return build_system(load_scenario(path))
 
 
-TALLY: dict[str, int] = {"scenarios": 0, "compared": 0, "violated": 0, "holds": 0}
+TALLY: dict[int, dict[str, int]] = {
+    g: {"scenarios": 0, "compared": 0, "violated": 0, "holds": 0} for g in range(GROUPS)}
 
 
-@pytest.mark.parametrize("seed", SEEDS)
+def group(g: int) -> pytest.MarkDecorator:
+    return pytest.mark.xdist_group(f"z3-differential-{g}")
+
+
+@pytest.mark.parametrize("seed", [pytest.param(s, marks=group(s % GROUPS)) for s in SEEDS])
 def test_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) -> None:
     doc = random_doc(seed, room / "room.yaml")
     try:
@@ -106,24 +119,33 @@ def test_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) -> None:
     assert model.choice_size > 1  # symbolic timing: more than one run
     explicit = check(model, PROPS, "explicit", timeout=30)
     z3 = TimestampBmc(model, PROPS).check_until(None, 15)
-    TALLY["scenarios"] += 1
+    tally = TALLY[seed % GROUPS]
+    tally["scenarios"] += 1
     for p in PROPS:
         e, z = explicit.properties[p].verdict, z3.properties[p].verdict
         if e != "unknown" and z != "unknown":
-            TALLY["compared"] += 1
-            TALLY["violated" if z == "violated" else "holds"] += 1
+            tally["compared"] += 1
+            tally["violated" if z == "violated" else "holds"] += 1
             assert z == e or {z, e} == {"holds", "proved"}, (seed, p, z, e, doc)
         if z == "violated":  # replayed by the interpreter inside the engine
             assert z3.properties[p].run is not None
             assert any(v.property == p for v in z3.properties[p].run.violations)
 
 
-def test_tally() -> None:
-    """The differential test compared enough verdicts, of both kinds (runs after it)."""
-    if TALLY["scenarios"] == 0:
+def share(total: int) -> int:
+    return -(-total // GROUPS)
+
+
+@pytest.mark.parametrize("g", [pytest.param(g, marks=group(g)) for g in range(GROUPS)])
+def test_tally(g: int) -> None:
+    """Group g of the differential test compared enough verdicts, of both kinds (runs
+    after the group's seeds, on the same worker: the xdist group keeps the order)."""
+    tally = TALLY[g]
+    if tally["scenarios"] == 0:
         pytest.skip("run with the differential test")
-    assert TALLY["scenarios"] >= 50, TALLY
-    assert TALLY["violated"] >= 8 and TALLY["holds"] >= 100, TALLY
+    assert tally["scenarios"] >= share(MIN_SCENARIOS), tally
+    assert tally["violated"] >= share(MIN_VIOLATED), tally
+    assert tally["holds"] >= share(MIN_HOLDS), tally
 
 
 def scenario(name: str) -> Any:

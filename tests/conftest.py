@@ -1,0 +1,91 @@
+"""Suite-wide set-up: one model build per scenario per worker, and the parallel schedule.
+
+`python -m pytest -q` runs on pytest-xdist workers (pyproject.toml: `-n auto --dist
+loadgroup --no-loadscope-reorder`), so the two costs that decide the wall time are
+(a) how often a scenario's model is built and (b) whether a long test starts last.
+
+(a) `tamodel.system.build_system` keeps built models in a small LRU (16 entries, right
+for a command). The suite walks the 32 bundled scenarios in several modules (the static
+check, the UPPAAL export, the regression file, ...), so that LRU evicted every model
+before its next use and each module rebuilt all of them. Here the LRU holds every
+bundled scenario plus a worker's random draws (about 300 MB for all bundled models),
+and every test parametrized by a bundled scenario joins that scenario's xdist group:
+one worker builds it once and runs all of its tests.
+
+(b) The work queue is handed out in collection order (no re-ordering by group size),
+and the collection is sorted so that the long units come first (longest processing
+time first): a long unit started at the end would leave the other workers idle.
+`SLOW_FIRST` names them; everything else keeps pytest's order. The order changes when
+the tests run, never what they check.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import tamodel.system
+
+ROOT = Path(__file__).resolve().parent.parent
+BUNDLED = frozenset(p.stem for p in (ROOT / "scenarios").glob("*.yaml"))
+
+tamodel.system.BUILD_CACHE_SIZE = 256
+
+# Groups (xdist_group names) and test node ids (file::function, without parameters)
+# that take longest, longest first (durations measured on the 2-core machine, see
+# docs/performance.md "Test-suite time"). A name not found is ignored.
+SLOW_FIRST = (
+    "z3-differential-1",
+    "z3-differential-2",
+    "z3-differential-0",
+    "tests/test_spin.py::test_spin_equals_explicit_on_30_random_scenarios",
+    "warehouse-20",
+    "random-32-32-10-n16",
+    "thesis-working-noisy",
+    "warehouse-10",
+    "thesis-nonworking-noisy",
+    "nav2-depot-10",
+    "thesis-working",
+    "movingai-8",
+    "warehouse-10-aisles",
+    "tests/test_engines.py::test_cli_replays_a_counterexample_that_passes_an_earlier_collision",
+    "tests/test_sweep.py::test_cluster_backends_give_the_local_results_point_by_point",
+    "tests/test_cli.py::test_prove_stops_at_the_timeout_inside_one_wide_instant",
+)
+RANK = {name: k for k, name in enumerate(SLOW_FIRST)}
+
+
+def scenario_group(item: pytest.Item) -> str | None:
+    """The bundled scenario a parametrized test is about (its first such parameter)."""
+    callspec = getattr(item, "callspec", None)
+    if callspec is None:
+        return None
+    for value in callspec.params.values():
+        if isinstance(value, str) and value in BUNDLED:
+            return value
+    return None
+
+
+def group_of(item: pytest.Item) -> str | None:
+    mark = item.get_closest_marker("xdist_group")
+    if mark is not None:
+        name = mark.args[0] if mark.args else mark.kwargs.get("name")
+        return str(name)
+    return None
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if group_of(item) is None:
+            name = scenario_group(item)
+            if name is not None:
+                item.add_marker(pytest.mark.xdist_group(name))
+
+    def rank(item: pytest.Item) -> int:
+        group = group_of(item)
+        if group is not None and group in RANK:
+            return RANK[group]
+        return RANK.get(item.nodeid.split("[")[0], len(RANK))
+
+    items.sort(key=rank)  # stable: the order inside a group and among the rest is kept
