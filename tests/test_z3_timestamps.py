@@ -143,6 +143,7 @@ def test_tally(g: int) -> None:
     tally = TALLY[g]
     if tally["scenarios"] == 0:
         pytest.skip("run with the differential test")
+    print(f"z3 differential group {g}:", tally)  # shown by `pytest -rP`
     assert tally["scenarios"] >= share(MIN_SCENARIOS), tally
     assert tally["violated"] >= share(MIN_VIOLATED), tally
     assert tally["holds"] >= share(MIN_HOLDS), tally
