@@ -77,6 +77,7 @@ from tamodel.engines.results import (
     replay_counterexample,
 )
 from tamodel.engines.robot_facts import FleetFacts, RobotFacts, robot_facts
+from tamodel.engines.z3fast import fast_and, fast_or
 from tamodel.model.collision_tables import reach
 from tamodel.model.model import Model
 from tamodel.trace import Choice
@@ -96,7 +97,7 @@ def lookup(x: z3.ArithRef, domain: Iterable[int], f: Callable[[int], int],
     items = sorted(by_value.items(), key=lambda kv: -len(kv[1]))
     out: z3.ArithRef = z3.IntVal(items[0][0])
     for value, cs in items[1:]:
-        out = z3.If(z3.Or(*[x == c for c in cs]), z3.IntVal(value), out)
+        out = z3.If(fast_or(*[x == c for c in cs]), z3.IntVal(value), out)
     return out
 
 
@@ -105,8 +106,8 @@ def member(x: z3.ArithRef, values: Iterable[int]) -> z3.BoolRef:
     if not vs:
         return z3.BoolVal(False)
     if vs == list(range(vs[0], vs[-1] + 1)):
-        return z3.And(x >= vs[0], x <= vs[-1])
-    return z3.Or(*[x == v for v in vs])
+        return fast_and(x >= vs[0], x <= vs[-1])
+    return fast_or(*[x == v for v in vs])
 
 
 def zmax(a: z3.ArithRef, b: z3.ArithRef) -> z3.ArithRef:
@@ -244,7 +245,7 @@ class Encoding:
             if len(by_g) > 1:
                 for g, (glo, ghi) in sorted(by_g.items()):
                     if glo > lo or ghi < hi:
-                        self.add(z3.Implies(st.g == g, z3.And(st.t >= glo, st.t <= ghi)))
+                        self.add(z3.Implies(st.g == g, fast_and(st.t >= glo, st.t <= ghi)))
             self.add(st.x == lookup(st.g, gs, lambda g: f.rx[g]),
                      st.y == lookup(st.g, gs, lambda g: f.ry[g]))
 
@@ -259,7 +260,7 @@ class Encoding:
                 st.kind[k] = z3.Bool(f"{p}k{k}_{s}") if k in kinds else z3.BoolVal(False)
             self.add(z3.PbEq([(st.kind[k], 1) for k in kinds], 1) if len(kinds) > 1
                      else st.kind[next(iter(kinds))])
-            st.moving = z3.Or(st.kind[MOVE], st.kind[BACK])
+            st.moving = fast_or(st.kind[MOVE], st.kind[BACK])
             if MOVE in kinds or BACK in kinds:
                 st.jit = z3.Int(f"{p}j{s}")
                 self.add(st.jit >= -f.jitter, st.jit <= f.jitter)
@@ -289,7 +290,7 @@ class Encoding:
                 prev = u.steps[s - 1]
                 assert prev.sa is not None
                 st.sa = prev.sa if prev.arr is None else z3.If(prev.moving, prev.arr, prev.sa)
-            final = z3.Or(st.kind[DONE], st.kind[STUCK], st.kind[IDLE])
+            final = fast_or(st.kind[DONE], st.kind[STUCK], st.kind[IDLE])
             if st.cs is not None:
                 st.sb = z3.If(st.moving, st.cs, z3.If(final, self.big, nx.t))
             else:
@@ -397,7 +398,7 @@ class Encoding:
             assert first.ht is not None
             ind = sigma < first.ht if v.depth > 0 else z3.BoolVal(True)
             inds.append(ind)
-            self.add(z3.Implies(ind, z3.And(rx == first.x, ry == first.y)))
+            self.add(z3.Implies(ind, fast_and(rx == first.x, ry == first.y)))
         for q in rel:
             st, nx = v.steps[q], v.steps[q + 1]
             assert st.ht is not None
@@ -405,10 +406,10 @@ class Encoding:
             if q + 1 < v.depth:
                 later = v.steps[q + 1].ht
                 assert later is not None
-                ind = z3.And(ind, sigma < later)
+                ind = fast_and(ind, sigma < later)
             inds.append(ind)
-            self.add(z3.Implies(ind, z3.And(rx == nx.x, ry == nx.y)))
-        return z3.Or(*inds), rx, ry
+            self.add(z3.Implies(ind, fast_and(rx == nx.x, ry == nx.y)))
+        return fast_or(*inds), rx, ry
 
     def _visible(self, h: z3.ArithRef, dx: z3.ArithRef, dy: z3.ArithRef, box: int
                  ) -> z3.BoolRef:
@@ -432,17 +433,17 @@ class Encoding:
                 per_head.append(spans)
             self._vis_cache[key] = per_head
         out: z3.BoolRef = z3.BoolVal(False)
-        inside = z3.And(dx >= -b, dx <= b)
+        inside = fast_and(dx >= -b, dx <= b)
         for head in range(8):
             spans = per_head[head]
             los = {ox: sp[0] for ox, sp in spans.items() if isinstance(sp, tuple)}
             his = {ox: sp[1] for ox, sp in spans.items() if isinstance(sp, tuple)}
-            cond = z3.And(member(dx, los), lookup(dx, los, los.__getitem__, 1) <= dy,
+            cond = fast_and(member(dx, los), lookup(dx, los, los.__getitem__, 1) <= dy,
                           dy <= lookup(dx, his, his.__getitem__, 0))
             for ox, sp in spans.items():
                 if isinstance(sp, list):
-                    cond = z3.Or(cond, z3.And(dx == ox, member(dy, sp)))
-            out = z3.If(h == head, z3.And(inside, cond), out)
+                    cond = fast_or(cond, fast_and(dx == ox, member(dy, sp)))
+            out = z3.If(h == head, fast_and(inside, cond), out)
         return out
 
     def _decisions(self, u: RobotUnrolling) -> None:
@@ -476,55 +477,55 @@ class Encoding:
                 if own is None:
                     own = self._own(u, s, sigma)
                 near, rx, ry = rec
-                seen = z3.And(near, self._visible(own[2], rx - own[0], ry - own[1], box))
+                seen = fast_and(near, self._visible(own[2], rx - own[0], ry - own[1], box))
                 ox, oy = rx - st.x, ry - st.y
                 lane: z3.BoolRef = z3.BoolVal(False)
                 for dv in sorted(dirs):
                     offs = r.lanes[dv]
-                    hit = z3.Or(*[z3.And(ox == a, oy == b) for a, b in sorted(offs)]) \
+                    hit = fast_or(*[fast_and(ox == a, oy == b) for a, b in sorted(offs)]) \
                         if offs else z3.BoolVal(False)
                     lane = z3.If(d == dv, hit, lane)
-                blocked.append(z3.And(seen, lane))
+                blocked.append(fast_and(seen, lane))
                 if g_back:
-                    behind.append(z3.And(seen, rx == bx, ry == by))
-            is_blocked = z3.Or(*blocked) if blocked else z3.BoolVal(False)
-            occupied = z3.Or(*behind) if behind else z3.BoolVal(False)
+                    behind.append(fast_and(seen, rx == bx, ry == by))
+            is_blocked = fast_or(*blocked) if blocked else z3.BoolVal(False)
+            occupied = fast_or(*behind) if behind else z3.BoolVal(False)
             # where the fleet's time-aware exploration found no robot can be recorded (in
             # the lane, behind), the record is not read: the step then follows exactly the
             # successors its layers were built with, whatever a record beyond the valid
             # prefix says (so such steps stay satisfiable, and inside the layers)
             never = {g for g in g_fwd if not u.layers.gate(s, g)[0]}
             if never and blocked:
-                is_blocked = z3.And(z3.Not(member(st.g, never)), is_blocked)
+                is_blocked = fast_and(z3.Not(member(st.g, never)), is_blocked)
             never_b = {g for g in g_back if not u.layers.gate(s, g)[1]}
             if never_b and behind:
-                occupied = z3.And(z3.Not(member(st.g, never_b)), occupied)
+                occupied = fast_and(z3.Not(member(st.g, never_b)), occupied)
             at_goal = member(st.g, {g for g in gs if f.cell(g) in r.goal})
             k = st.kind
             m = st.mode
-            deciding_m = z3.Or(m == INIT, m == READY)
+            deciding_m = fast_or(m == INIT, m == READY)
             self.add(
-                k[DONE] == z3.And(deciding_m, at_goal),
-                k[MOVE] == z3.Or(z3.And(deciding_m, z3.Not(at_goal), z3.Not(is_blocked)),
-                                 z3.And(m == WAITING, z3.Not(is_blocked))),
-                k[WAIT] == z3.Or(z3.And(deciding_m, z3.Not(at_goal), is_blocked),
-                                 z3.And(m == WAITING, is_blocked, st.waits + 1 < r.maxwait)),
-                k[RECOVER] == z3.And(m == WAITING, is_blocked, st.waits + 1 >= r.maxwait),
+                k[DONE] == fast_and(deciding_m, at_goal),
+                k[MOVE] == fast_or(fast_and(deciding_m, z3.Not(at_goal), z3.Not(is_blocked)),
+                                 fast_and(m == WAITING, z3.Not(is_blocked))),
+                k[WAIT] == fast_or(fast_and(deciding_m, z3.Not(at_goal), is_blocked),
+                                 fast_and(m == WAITING, is_blocked, st.waits + 1 < r.maxwait)),
+                k[RECOVER] == fast_and(m == WAITING, is_blocked, st.waits + 1 >= r.maxwait),
                 k[IDLE] == (m == FINAL),
             )
             rbs = {x.rb for x in dom if x.mode == BACKING}
-            can_back = z3.And(st.back > 0, st.g != st.rb, z3.Not(occupied))
+            can_back = fast_and(st.back > 0, st.g != st.rb, z3.Not(occupied))
             bgs = {(x.bg, x.backed) for x in dom if x.mode == BACKING}
             route = lookup(st.bg * 8 + st.backed, [bg * 8 + bd for bg, bd in bgs],
                            lambda c: f.detour_of(c // 8, c % 8), -1)
             new_g = lookup(route, {f.detour_of(bg, bd) for bg, bd in bgs},
                            lambda rt: f.rbase[rt] if rt >= 0 else -1, -1)
-            may_replan = z3.And(st.replans < f.max_replans, route >= 0)
+            may_replan = fast_and(st.replans < f.max_replans, route >= 0)
             del rbs
             self.add(
-                k[BACK] == z3.And(m == BACKING, can_back),
-                k[REPLAN] == z3.And(m == BACKING, z3.Not(can_back), may_replan),
-                k[STUCK] == z3.And(m == BACKING, z3.Not(can_back), z3.Not(may_replan)),
+                k[BACK] == fast_and(m == BACKING, can_back),
+                k[REPLAN] == fast_and(m == BACKING, z3.Not(can_back), may_replan),
+                k[STUCK] == fast_and(m == BACKING, z3.Not(can_back), z3.Not(may_replan)),
             )
             # next state
             nt = st.t
@@ -533,7 +534,7 @@ class Encoding:
                 if f.scan_first:
                     mm = z3.Int(f"{u.p}ma{s}")
                     arrival = u.phase + mm * f.rate
-                    self.add(z3.Implies(k[MOVE], z3.And(arrival >= st.arr,
+                    self.add(z3.Implies(k[MOVE], fast_and(arrival >= st.arr,
                                                         arrival - f.rate < st.arr)))
                     nt = z3.If(k[MOVE], arrival, z3.If(k[BACK], st.arr, nt))
                 else:
@@ -546,8 +547,8 @@ class Encoding:
                 if st.bsel is not None else z3.IntVal(0)
             self.add(
                 nx.t == nt,
-                nx.mode == z3.If(z3.Or(k[DONE], k[STUCK], k[IDLE]), FINAL,
-                                 z3.If(z3.Or(k[MOVE], k[REPLAN]), READY,
+                nx.mode == z3.If(fast_or(k[DONE], k[STUCK], k[IDLE]), FINAL,
+                                 z3.If(fast_or(k[MOVE], k[REPLAN]), READY,
                                        z3.If(k[WAIT], WAITING, BACKING))),
                 nx.g == z3.If(k[MOVE], st.g + 1, z3.If(k[BACK], st.g - 1,
                                                        z3.If(k[REPLAN], new_g, st.g))),
@@ -556,29 +557,29 @@ class Encoding:
                 nx.waits == z3.If(k[WAIT], z3.If(m == WAITING, st.waits + 1, 0),
                                   z3.If(k[RECOVER], st.waits + 1,
                                         z3.If(k[REPLAN], 0, st.waits))),
-                nx.replans == z3.If(z3.Or(k[REPLAN], k[STUCK]), st.replans + 1, st.replans),
-                nx.bg == z3.If(z3.And(k[WAIT], m != WAITING), st.g, st.bg),
+                nx.replans == z3.If(fast_or(k[REPLAN], k[STUCK]), st.replans + 1, st.replans),
+                nx.bg == z3.If(fast_and(k[WAIT], m != WAITING), st.g, st.bg),
                 nx.back == z3.If(k[RECOVER], backoff, z3.If(k[BACK], st.back - 1, st.back)),
                 nx.backed == z3.If(k[RECOVER], 0, z3.If(k[BACK], st.backed + 1, st.backed)),
             )
 
     # -- properties -----------------------------------------------------------------------
     def covered_by(self, *times: z3.ArithRef) -> z3.BoolRef:
-        return z3.And(*[t <= self.min_valid for t in times])
+        return fast_and(*[t <= self.min_valid for t in times])
 
     def no_stuck(self) -> z3.BoolRef:
-        terms = [z3.And(st.kind[STUCK], st.t <= self.horizon, self.covered_by(st.t))
+        terms = [fast_and(st.kind[STUCK], st.t <= self.horizon, self.covered_by(st.t))
                  for u in self.robots for st in u.steps[:u.depth]
                  if not z3.is_false(st.kind[STUCK])]
-        return z3.Or(*terms) if terms else z3.BoolVal(False)
+        return fast_or(*terms) if terms else z3.BoolVal(False)
 
     def all_reach(self) -> z3.BoolRef:
         missing = []
         for u in self.robots:
-            done = [z3.And(st.kind[DONE], st.t <= self.horizon) for st in u.steps[:u.depth]
+            done = [fast_and(st.kind[DONE], st.t <= self.horizon) for st in u.steps[:u.depth]
                     if not z3.is_false(st.kind[DONE])]
-            missing.append(z3.Not(z3.Or(*done)) if done else z3.BoolVal(True))
-        return z3.And(self.min_valid > self.horizon, z3.Or(*missing))
+            missing.append(z3.Not(fast_or(*done)) if done else z3.BoolVal(True))
+        return fast_and(self.min_valid > self.horizon, fast_or(*missing))
 
     def in_free_space(self) -> z3.BoolRef:
         f = self.f
@@ -589,21 +590,21 @@ class Encoding:
                 if not bad:
                     continue
                 when = z3.IntVal(0) if s == 0 else u.steps[s - 1].t
-                terms.append(z3.And(member(st.g, bad), when <= self.horizon,
+                terms.append(fast_and(member(st.g, bad), when <= self.horizon,
                                     self.covered_by(when)))
-        return z3.Or(*terms) if terms else z3.BoolVal(False)
+        return fast_or(*terms) if terms else z3.BoolVal(False)
 
     def coverage(self) -> dict[str, z3.BoolRef]:
         """Per robot: some run leaves it unrolled short of the horizon."""
         out = {}
         for u in self.robots:
             last = u.steps[u.depth]
-            out[u.r.id] = z3.And(last.mode != FINAL, last.t <= self.horizon)
+            out[u.r.id] = fast_and(last.mode != FINAL, last.t <= self.horizon)
         return out
 
     def no_collision(self) -> z3.BoolRef:
         parts = self.no_collision_parts()
-        return z3.Or(*parts) if parts else z3.BoolVal(False)
+        return fast_or(*parts) if parts else z3.BoolVal(False)
 
     def no_collision_parts(self) -> list[z3.BoolRef]:
         """One disjunction per pair of robots that can meet: a collision is a model of any.
@@ -618,7 +619,7 @@ class Encoding:
                 d2 = col.distance2[ia][ib]
                 terms = self._pair(self.robots[ia], self.robots[ib], d2)
                 if terms:
-                    parts.append(z3.Or(*terms))
+                    parts.append(fast_or(*terms))
         return parts
 
     def _moves(self, u: RobotUnrolling, s: int) -> list[tuple[int, int]]:
@@ -701,7 +702,7 @@ class Encoding:
         lo, hi = cell[0] - base, cell[1] - base
         if lo <= -self.f.jitter and hi >= self.f.jitter:
             return z3.BoolVal(True)
-        return st.jit == lo if lo == hi else z3.And(st.jit >= lo, st.jit <= hi)
+        return st.jit == lo if lo == hi else fast_and(st.jit >= lo, st.jit <= hi)
 
     def _pair(self, a: RobotUnrolling, b: RobotUnrolling, d2: object) -> list[z3.BoolRef]:
         from fractions import Fraction
@@ -733,7 +734,7 @@ class Encoding:
             if got is None:
                 st, nx = u.steps[s], u.steps[s + 1]
                 assert st.moving is not None
-                got = memo[u.r.id, s, g, g2] = z3.And(st.moving, st.g == g, nx.g == g2)
+                got = memo[u.r.id, s, g, g2] = fast_and(st.moving, st.g == g, nx.g == g2)
             return got
 
         # both crossing
@@ -744,7 +745,7 @@ class Encoding:
                 sta, stb = a.steps[sa], b.steps[sb]
                 assert sta.cs is not None and stb.cs is not None
                 delta = stb.cs - sta.cs
-                when = z3.And(zmax(sta.cs, stb.cs) <= h, self.covered_by(sta.t, stb.t))
+                when = fast_and(zmax(sta.cs, stb.cs) <= h, self.covered_by(sta.t, stb.t))
                 cands = []
                 for ga, ga2 in moves_a[sa]:
                     pa, pa2 = xy(ga), xy(ga2)
@@ -767,16 +768,16 @@ class Encoding:
                                 w = crossing_hull(uvec, ca[0], ca[1], vvec, cb[0], cb[1], e,
                                                   d2)
                                 if w is not None:
-                                    spans.append(z3.And(self._in_cell(sta, base_a, ca),
+                                    spans.append(fast_and(self._in_cell(sta, base_a, ca),
                                                         self._in_cell(stb, base_b, cb),
                                                         delta >= w[0], delta <= w[1]))
                         if spans:
-                            guard = z3.And(crossing(a, sa, ga, ga2), crossing(b, sb, gb, gb2))
-                            cands.append(z3.And(guard, z3.Or(*spans)))
-                            self.hits.append(Hit(key, z3.And(guard, when), uvec, vvec, e, d2,
+                            guard = fast_and(crossing(a, sa, ga, ga2), crossing(b, sb, gb, gb2))
+                            cands.append(fast_and(guard, fast_or(*spans)))
+                            self.hits.append(Hit(key, fast_and(guard, when), uvec, vvec, e, d2,
                                                  (sta, base_a), (stb, base_b), delta))
                 if cands:
-                    out.append(z3.And(z3.Or(*cands), when))
+                    out.append(fast_and(fast_or(*cands), when))
         # one crossing past the other standing
         for (u, v, moves_u, stand_v) in ((a, b, moves_a, stand_b), (b, a, moves_b, stand_a)):
             for su in range(u.depth):
@@ -819,16 +820,16 @@ class Encoding:
                     for lo_t, hi_t, commit in segments:
                         c0 = zmax(lo_t, stu.cs) - stu.cs
                         c1 = zmin(zmin(hi_t, stu.arr), z3.IntVal(h)) - stu.cs
-                        when = z3.And(c0 <= c1, self.covered_by(stu.t, commit))
+                        when = fast_and(c0 <= c1, self.covered_by(stu.t, commit))
                         alts = []
                         for gu, gu2, gv, skey, base_u, uvec, e, wins in cands:
-                            guard = z3.And(crossing(u, su, gu, gu2), stv.g == gv)
-                            alts.append(z3.And(guard, z3.Or(*[
-                                z3.And(self._in_cell(stu, base_u, cu), c0 <= whi, c1 >= wlo)
+                            guard = fast_and(crossing(u, su, gu, gu2), stv.g == gv)
+                            alts.append(fast_and(guard, fast_or(*[
+                                fast_and(self._in_cell(stu, base_u, cu), c0 <= whi, c1 >= wlo)
                                 for cu, (wlo, whi) in wins])))
-                            self.hits.append(Hit(skey, z3.And(guard, when), uvec, None, e, d2,
+                            self.hits.append(Hit(skey, fast_and(guard, when), uvec, None, e, d2,
                                                  (stu, base_u), None, None, (c0, c1)))
-                        out.append(z3.And(z3.Or(*alts), when))
+                        out.append(fast_and(fast_or(*alts), when))
         return out
 
     def spurious(self, m: z3.ModelRef) -> list[tuple[Hit, tuple[int, ...]]]:
@@ -984,7 +985,7 @@ class TimestampBmc:
             # names the robots that ran short in it (others, if any, show next round)
             cov = enc.coverage()
             tq = time.monotonic()
-            r, solver = self._check(base, z3.Or(*cov.values()), deadline)
+            r, solver = self._check(base, fast_or(*cov.values()), deadline)
             self.progress(f"  coverage: {r} in {time.monotonic() - tq:.2f} s")
             if r is None:
                 stopped = "timeout"
@@ -1065,7 +1066,7 @@ class TimestampBmc:
         for p in props:
             if p == "no_collision":
                 parts = enc.no_collision_parts()
-                out.append(Query(p, z3.Or(*parts) if parts else z3.BoolVal(False), parts))
+                out.append(Query(p, fast_or(*parts) if parts else z3.BoolVal(False), parts))
             else:
                 out.append(Query(p, make[p]()))
         return out
@@ -1114,7 +1115,7 @@ class TimestampBmc:
                           f"hull; {self.cells.refinements} duration cut(s) so far, again")
             enc.tick()
             parts = enc.no_collision_parts()
-            q = Query(q.name, z3.Or(*parts) if parts else z3.BoolVal(False), parts)
+            q = Query(q.name, fast_or(*parts) if parts else z3.BoolVal(False), parts)
             r, solver = self._check_query(base, q, deadline)
         return r, solver
 
