@@ -31,6 +31,8 @@ ISSUE: tuple[tuple[Case, float], ...] = (
     (Case("thesis-nonworking-noisy", "z3", ("no_collision",)), 60),
     (Case("thesis-working-noisy", "z3", ("no_collision", "all_reach")), 120),
     (Case("thesis-safe-noisy", "z3", ("no_collision",)), 120),
+    (Case("thesis-follow-noisy", "z3", ALL4), 120),
+    (Case("small-merge-any", "z3", ("no_collision",)), 120),
     (Case("small-perceive", "z3", ALL4), 120),
     (Case("small-perceive", "explicit", ALL4), 120),
     (Case("warehouse-10", "z3", None), 120),
