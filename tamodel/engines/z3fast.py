@@ -1,4 +1,4 @@
-"""And, Or, If and integer comparisons straight on Z3's C API, for formula building.
+"""And and Or straight on Z3's C API, for formula building.
 
 The timestamp engine builds hundreds of thousands of small terms; z3py's `And`/`Or`
 spend ~80 µs each on argument coercion and probe checks, ten times the C call
@@ -40,13 +40,3 @@ def fast_or(*args: z3.BoolRef | bool) -> z3.BoolRef:
     if len(terms) == 1:
         return terms[0]
     return z3.BoolRef(z3.Z3_mk_or(_CTX.ref(), len(terms), _array(terms)), _CTX)
-
-
-_INT = z3.IntSort()
-
-
-def int_eq(x: z3.ArithRef, c: int) -> z3.BoolRef:
-    """x == c for an integer term x and a Python int c."""
-    lit = z3.Z3_mk_int(_CTX.ref(), c, _INT.ast) if -2**31 < c < 2**31 else \
-        z3.IntVal(c).as_ast()
-    return z3.BoolRef(z3.Z3_mk_eq(_CTX.ref(), x.as_ast(), lit), _CTX)
