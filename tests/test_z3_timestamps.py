@@ -243,3 +243,17 @@ def test_jitter_hull_hit_is_refined_to_the_exact_window() -> None:
             bmc.cells.isolate(h.key, axis, d)
     assert at(j, -j, enc.no_collision()).check() == z3lib.unsat  # exact there now
     assert at(-j, j, enc.no_collision()).check() == z3lib.sat  # the corner that attains it
+
+
+def test_fast_and_or_build_the_same_terms_as_z3py() -> None:
+    import z3 as z3lib
+
+    from tamodel.engines.z3fast import fast_and, fast_or
+
+    a, b, c = z3lib.Bools("a b c")
+    x = z3lib.Int("x")
+    assert fast_and(a, b, x >= 2).eq(z3lib.And(a, b, x >= 2))
+    assert fast_or(a, c).eq(z3lib.Or(a, c))
+    assert fast_and(a, True).eq(z3lib.And(a, True))
+    assert fast_and().eq(z3lib.BoolVal(True)) and fast_or().eq(z3lib.BoolVal(False))
+    assert fast_or(b).eq(b)
