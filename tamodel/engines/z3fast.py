@@ -24,19 +24,19 @@ def _array(args: tuple[z3.ExprRef, ...]) -> object:
     return arr
 
 
-def fast_and(*args: z3.BoolRef | bool) -> z3.BoolRef:
+def _nary(mk: object, unit: z3.BoolRef, args: tuple[z3.BoolRef | bool, ...]) -> z3.BoolRef:
     terms = tuple(z3.BoolVal(a) if isinstance(a, bool) else a for a in args)
     if not terms:
-        return _TRUE
+        return unit
     if len(terms) == 1:
         return terms[0]
-    return z3.BoolRef(z3.Z3_mk_and(_CTX.ref(), len(terms), _array(terms)), _CTX)
+    assert callable(mk)
+    return z3.BoolRef(mk(_CTX.ref(), len(terms), _array(terms)), _CTX)
+
+
+def fast_and(*args: z3.BoolRef | bool) -> z3.BoolRef:
+    return _nary(z3.Z3_mk_and, _TRUE, args)
 
 
 def fast_or(*args: z3.BoolRef | bool) -> z3.BoolRef:
-    terms = tuple(z3.BoolVal(a) if isinstance(a, bool) else a for a in args)
-    if not terms:
-        return _FALSE
-    if len(terms) == 1:
-        return terms[0]
-    return z3.BoolRef(z3.Z3_mk_or(_CTX.ref(), len(terms), _array(terms)), _CTX)
+    return _nary(z3.Z3_mk_or, _FALSE, args)
