@@ -28,8 +28,11 @@ no_collision: the model's collision windows (DESIGN §7, tamodel.collision_windo
 linear constraints: two crossings collide iff the difference of their start times lies
 in the window of their geometry; a crossing passes a standing robot iff the overlap of
 the standing interval with the crossing, in the crossing's clock, meets the still
-window. no_livelock needs no solver: every robot's control graph is acyclic, so every
-run ends with every robot DONE or STUCK (proved, not bounded).
+window. With jitter a geometry's windows are read per duration cell (the exact hull of
+the cell's windows, tamodel.engines.duration_cells); a model whose collision lies only
+in a hull is re-tested exactly and the cell is cut (`_solve`). no_livelock needs no
+solver: every robot's control graph is acyclic, so every run ends with every robot
+DONE or STUCK (proved, not bounded).
 """
 
 from __future__ import annotations
