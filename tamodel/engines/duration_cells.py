@@ -37,6 +37,10 @@ class DurationCells:
         out.append((start, hi))
         return out
 
+    def cell(self, key: Hashable, axis: int, base: int, duration: int) -> tuple[int, int]:
+        """The cell of one axis that holds `duration`."""
+        return next(c for c in self.ranges(key, axis, base) if c[0] <= duration <= c[1])
+
     def isolate(self, key: Hashable, axis: int, duration: int) -> bool:
         """Make `duration` a cell of its own; False if it already was one."""
         cuts = self._cuts.setdefault((key, axis), set())

@@ -45,11 +45,9 @@ import z3
 
 from tamodel.collision_windows import (
     DIRECTIONS,
-    crossing_deltas,
     crossing_hull,
     still_collides,
     still_hull,
-    still_window,
 )
 from tamodel.engines.duration_cells import DurationCells
 from tamodel.engines.local import (
@@ -841,44 +839,20 @@ class Encoding:
         def val(e: z3.ArithRef) -> int:
             return int(m.eval(e, model_completion=True).as_long())
 
-        exact_hit = False
         out: list[tuple[Hit, tuple[int, ...]]] = []
         for hit in self.hits:
             if not z3.is_true(m.eval(hit.guard, model_completion=True)):
                 continue
-            sta, base_a = hit.a
-            assert sta.jit is not None
-            ta = base_a + val(sta.jit)
-            cell_a = next(c for c in self.cells.ranges(hit.key, 0, base_a) if c[0] <= ta <= c[1])
-            if hit.b is not None:
-                assert hit.v is not None and hit.delta is not None
-                stb, base_b = hit.b
-                assert stb.jit is not None
-                tb = base_b + val(stb.jit)
-                cell_b = next(c for c in self.cells.ranges(hit.key, 1, base_b)
-                              if c[0] <= tb <= c[1])
-                d = val(hit.delta)
-                w = crossing_hull(hit.u, cell_a[0], cell_a[1], hit.v, cell_b[0], cell_b[1],
-                                  hit.e, hit.d2)
-                if w is None or not w[0] <= d <= w[1]:
-                    continue
-                if any(lo <= d <= hi for lo, hi in crossing_deltas(hit.u, ta, hit.v, tb,
-                                                                   hit.e, hit.d2)):
-                    exact_hit = True
-                else:
-                    out.append((hit, (ta, tb)))
-            else:
-                assert hit.clocks is not None
-                c0, c1 = val(hit.clocks[0]), val(hit.clocks[1])
-                sw = still_hull(hit.u, cell_a[0], cell_a[1], hit.e, hit.d2)
-                if sw is None or not (c0 <= sw[1] and c1 >= sw[0]):
-                    continue
-                ew = still_window(hit.u, ta, hit.e, hit.d2)
-                if ew is not None and c0 <= ew[1] and c1 >= ew[0]:
-                    exact_hit = True
-                else:
-                    out.append((hit, (ta,)))
-        return [] if exact_hit else out
+            durations = hit.durations(val)
+            bases = [base for _st, base in hit.sides()]
+            cells = [self.cells.cell(hit.key, axis, bases[axis], d)
+                     for axis, d in enumerate(durations)]
+            if not hit.collides(cells, val):
+                continue
+            if hit.collides([(d, d) for d in durations], val):  # one-duration hull: exact
+                return []
+            out.append((hit, durations))
+        return out
 
 
 @dataclass
@@ -895,6 +869,28 @@ class Hit:
     b: tuple[Step, int] | None
     delta: z3.ArithRef | None
     clocks: tuple[z3.ArithRef, z3.ArithRef] | None = None  # (c0, c1) past a standing robot
+
+    def sides(self) -> list[tuple[Step, int]]:
+        return [self.a] if self.b is None else [self.a, self.b]
+
+    def durations(self, val: Callable[[z3.ArithRef], int]) -> tuple[int, ...]:
+        """The crossing durations a model gives the candidate's moves."""
+        out = []
+        for st, base in self.sides():
+            assert st.jit is not None
+            out.append(base + val(st.jit))
+        return tuple(out)
+
+    def collides(self, cells: list[tuple[int, int]], val: Callable[[z3.ArithRef], int]
+                 ) -> bool:
+        """The model's clocks meet the hull of the windows of these duration ranges."""
+        if self.v is not None:
+            assert self.delta is not None
+            w = crossing_hull(self.u, *cells[0], self.v, *cells[1], self.e, self.d2)
+            return w is not None and w[0] <= val(self.delta) <= w[1]
+        assert self.clocks is not None
+        sw = still_hull(self.u, *cells[0], self.e, self.d2)
+        return sw is not None and val(self.clocks[0]) <= sw[1] and val(self.clocks[1]) >= sw[0]
 
 
 @dataclass
