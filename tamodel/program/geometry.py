@@ -17,6 +17,7 @@ at 360 deg/s, so a contact cannot hide between samples by more than that).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 TURN_SAMPLE_MS = 0.5
@@ -67,6 +68,17 @@ class Motion:
     @property
     def turning(self) -> bool:
         return self.yaw1 != self.yaw0
+
+
+def motion_at(motions: Sequence[Motion], t: float) -> Motion:
+    """The motion holding at time t (the later one at a boundary between two)."""
+    cur = motions[0]
+    for m in motions:
+        if m.t0 <= t + 1e-9:
+            cur = m
+        else:
+            break
+    return cur
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from tamodel.pictures import (
     robot_colour,
     save_png,
 )
-from tamodel.program.geometry import Motion
+from tamodel.program.geometry import motion_at
 from tamodel.program.sim import ProgramRun
 
 GIF_FRAMES = 240
@@ -36,19 +36,9 @@ def _cellf(run: ProgramRun, x: float, y: float) -> tuple[float, float]:
     return ((x - m.origin[0]) / m.resolution - 0.5, (y - m.origin[1]) / m.resolution - 0.5)
 
 
-def _pose(motions: list[Motion], t: float) -> tuple[float, float, float]:
-    cur = motions[0]
-    for m in motions:
-        if m.t0 <= t + 1e-9:
-            cur = m
-        else:
-            break
-    return cur.pose(t)
-
-
 def _footprint(pen: Pen, run: ProgramRun, k: int, t: float) -> None:
     spec = run.scenario.robots[k]
-    x, y, yaw = _pose(run.robots[k].motions, t)
+    x, y, yaw = motion_at(run.robots[k].motions, t).pose(t)
     c, s = math.cos(yaw), math.sin(yaw)
     hl, hw = spec.length / 2, spec.width / 2
     corners = [(x + c * a - s * b, y + s * a + c * b)

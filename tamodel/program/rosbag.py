@@ -31,7 +31,7 @@ import numpy as np
 
 from tamodel.errors import InputError
 from tamodel.gridmap import Cell, OccupancyMap
-from tamodel.program.geometry import Motion
+from tamodel.program.geometry import Motion, motion_at
 from tamodel.program.laser import LaserCaster, Target
 from tamodel.scenario import Scenario
 from tamodel.trace import Trace
@@ -85,12 +85,7 @@ def _stamp(ms: float) -> int:
 
 def _pose_at(motions: Sequence[Motion], t: float) -> tuple[float, float, float, Motion]:
     """Pose (m, m, rad) at t and the motion holding then (the later one at a boundary)."""
-    cur = motions[0]
-    for m in motions:
-        if m.t0 <= t + 1e-9:
-            cur = m
-        else:
-            break
+    cur = motion_at(motions, t)
     x, y, yaw = cur.pose(t)
     return x, y, yaw, cur
 
