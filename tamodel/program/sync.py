@@ -33,7 +33,7 @@ from typing import Any
 
 from tamodel import discretization as disc
 from tamodel.gridmap import Cell
-from tamodel.program.geometry import Motion
+from tamodel.program.geometry import motion_at
 from tamodel.program.sim import ProgramEvent, ProgramRun, ScanRecord
 from tamodel.scenario import Scenario
 from tamodel.trace import Trace
@@ -200,7 +200,7 @@ def _outcome(sc: Scenario, view: TraceView, run: ProgramRun) -> dict[str, Any] |
     pair = [ids.index(r) for r in model_hit.robots if r in ids]
     far = ""
     if len(pair) == 2:
-        pa, pb = (_motion_at(run, k, t).pose(t) for k in pair)
+        pa, pb = (motion_at(run.robots[k].motions, t).pose(t) for k in pair)
         far = (f"; at the model's contact the program's robots are "
                f"{math.hypot(pb[0] - pa[0], pb[1] - pa[1]):.3f} m apart")
     return {"robot": " & ".join(model_hit.robots), "decision": None, "time_ms": round(t, 3),
@@ -268,7 +268,7 @@ def _disc_slack_ms(sc: Scenario, run: ProgramRun, a: int, b: int, t: float) -> f
     ra, rb = sc.robots[a], sc.robots[b]
     disc_d = disc.collision_distance(ra.width, ra.collision_margin, rb.width, rb.collision_margin)
     far = math.hypot(ra.length, ra.width) / 2 + math.hypot(rb.length, rb.width) / 2
-    ma, mb = _motion_at(run, a, t), _motion_at(run, b, t)
+    ma, mb = motion_at(run.robots[a].motions, t), motion_at(run.robots[b].motions, t)
     va, vb = ma.velocity(), mb.velocity()
     pa, pb = ma.pose(t), mb.pose(t)
     rx, ry = pb[0] - pa[0], pb[1] - pa[1]
@@ -278,17 +278,6 @@ def _disc_slack_ms(sc: Scenario, run: ProgramRun, a: int, b: int, t: float) -> f
     if closing <= 1e-9:
         return 0.0
     return max(0.0, far - disc_d) / closing
-
-
-def _motion_at(run: ProgramRun, k: int, t: float) -> Motion:
-    ms = run.robots[k].motions
-    best = ms[0]
-    for m in ms:
-        if m.t0 <= t + 1e-9:
-            best = m
-        else:
-            break
-    return best
 
 
 def _divergence(sc: Scenario, view: TraceView,
@@ -384,7 +373,7 @@ def _program_view(sc: Scenario, run: ProgramRun, k: int, j: int,
         return (f"the program's scan at {rec.time:.0f} ms hit {jid} in {where}, none in the lane "
                 "(the program moves a fraction of a ms apart from the model's tables, so the "
                 "robots stood elsewhere at the scan)")
-    ma, mb = _motion_at(run, k, rec.time), _motion_at(run, j, rec.time)
+    ma, mb = motion_at(run.robots[k].motions, rec.time), motion_at(run.robots[j].motions, rec.time)
     pa, pb = ma.pose(rec.time), mb.pose(rec.time)
     dist = math.hypot(pb[0] - pa[0], pb[1] - pa[1])
     bearing = math.degrees((math.atan2(pb[1] - pa[1], pb[0] - pa[0]) - pa[2] + math.pi)
