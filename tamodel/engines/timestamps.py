@@ -605,7 +605,7 @@ class Encoding:
 
     def no_collision(self) -> z3.BoolRef:
         parts = self.no_collision_parts()
-        return fast_or(*parts) if parts else z3.BoolVal(False)
+        return fast_or(*parts)
 
     def no_collision_parts(self) -> list[z3.BoolRef]:
         """One disjunction per pair of robots that can meet: a collision is a model of any.
@@ -1065,7 +1065,7 @@ class TimestampBmc:
         for p in props:
             if p == "no_collision":
                 parts = enc.no_collision_parts()
-                out.append(Query(p, fast_or(*parts) if parts else z3.BoolVal(False), parts))
+                out.append(Query(p, fast_or(*parts), parts))
             else:
                 out.append(Query(p, make[p]()))
         return out
@@ -1114,7 +1114,7 @@ class TimestampBmc:
                           f"hull; {self.cells.refinements} duration cut(s) so far, again")
             enc.tick()
             parts = enc.no_collision_parts()
-            q = Query(q.name, fast_or(*parts) if parts else z3.BoolVal(False), parts)
+            q = Query(q.name, fast_or(*parts), parts)
             r, solver = self._check_query(base, q, deadline)
         return r, solver
 
