@@ -228,8 +228,9 @@ def test_jitter_hull_hit_is_refined_to_the_exact_window() -> None:
 
     def at(ja: int, jb: int, term: z3lib.BoolRef) -> z3lib.Solver:
         s = z3lib.Solver()
-        assert sta.jit is not None and stb.jit is not None and hit.delta is not None
-        s.add(hit.guard, sta.jit == ja, stb.jit == jb, hit.delta == lo, term, *others)
+        assert sta.tc is not None and stb.tc is not None and hit.delta is not None
+        s.add(hit.guard, sta.tc == base_a + ja, stb.tc == base_b + jb, hit.delta == lo, term,
+              *others)
         return s
 
     s = at(j, -j, enc.no_collision())

@@ -5,7 +5,7 @@ waits, replans, the blocked position, back-off left and done — and what the ot
 do reaches it only through its scan record (blocked or not, the cell behind occupied or
 not). Exploring that graph with every record outcome allowed gives, per decision step,
 a superset of the states the robot can be in. The timestamp encoding uses the layers to
-keep every table lookup an ite chain over the few values possible at that step, and the
+select one of the few states possible at each step (one Boolean per state), and the
 graph's acyclicity proves no_livelock (every robot's run is finite: DESIGN-NOTES).
 """
 

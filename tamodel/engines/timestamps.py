@@ -52,7 +52,6 @@ from tamodel.collision_windows import (
 from tamodel.engines.duration_cells import DurationCells
 from tamodel.engines.local import (
     BACK,
-    BACKING,
     DONE,
     FINAL,
     IDLE,
@@ -84,22 +83,10 @@ from tamodel.model.model import Model
 from tamodel.trace import Choice
 
 ENGINE = "z3"
+# jitter values enumerated as Booleans up to this many (2 * jitter + 1), keeping the
+# formula in difference logic; beyond, the half event is one linear constraint
+JITTER_ENUM = 11
 SUPPORTED = ("no_collision", "in_free_space", "all_reach", "no_stuck", "no_livelock")
-
-
-def lookup(x: z3.ArithRef, domain: Iterable[int], f: Callable[[int], int],
-           default: int = 0) -> z3.ArithRef:
-    """f(x) for x in `domain` as an ite chain, folded in Python (one branch per value)."""
-    by_value: dict[int, list[int]] = {}
-    for c in sorted(set(domain)):
-        by_value.setdefault(f(c), []).append(c)
-    if not by_value:
-        return z3.IntVal(default)
-    items = sorted(by_value.items(), key=lambda kv: -len(kv[1]))
-    out: z3.ArithRef = z3.IntVal(items[0][0])
-    for value, cs in items[1:]:
-        out = z3.If(fast_or(*[x == c for c in cs]), z3.IntVal(value), out)
-    return out
 
 
 def member(x: z3.ArithRef, values: Iterable[int]) -> z3.BoolRef:
@@ -120,65 +107,119 @@ def zmin(a: z3.ArithRef, b: z3.ArithRef) -> z3.ArithRef:
 
 
 @dataclass
-class Step:
-    """The solver variables of one decision step of one robot (state before it, outcome)."""
+class Edge:
+    """One possible outcome of a decision step: from state `src` to `dst` (DESIGN §8)."""
 
-    mode: z3.ArithRef
-    g: z3.ArithRef
-    rb: z3.ArithRef
-    head: z3.ArithRef
-    waits: z3.ArithRef
-    replans: z3.ArithRef
-    bg: z3.ArithRef
-    back: z3.ArithRef
-    backed: z3.ArithRef
+    src: Local
+    kind: int
+    dst: Local
+    choice: int  # the back-off index of a recover, else 0
+    var: z3.BoolRef  # the step takes this edge
+
+
+@dataclass
+class Step:
+    """The solver variables of one decision step of one robot (state before it, outcome).
+
+    The controller state is *selected*, not computed: one Boolean per state of the
+    robot's control graph at this step (tamodel.engines.local), and one per outgoing
+    edge. Only times are integers. Measured: with mode, position, heading ... as
+    integer variables every table lookup was an ite term in the simplex, and two-robot
+    scenarios of depth 12 took Z3 10 s per query (DESIGN-NOTES "Selected states")."""
+
     t: z3.ArithRef
-    x: z3.ArithRef  # the cell of g (perceived cell after the previous step)
-    y: z3.ArithRef
+    sel: dict[Local, z3.BoolRef]
+    edges: list[Edge] = field(default_factory=list)
     kind: dict[int, z3.BoolRef] = field(default_factory=dict)
     moving: z3.BoolRef | None = None  # a forward or back move
-    jit: z3.ArithRef | None = None
-    bsel: z3.ArithRef | None = None
-    tt: z3.ArithRef | None = None
-    tc: z3.ArithRef | None = None
+    tc: z3.ArithRef | None = None  # crossing duration (arr - cs)
     cs: z3.ArithRef | None = None  # crossing start
     arr: z3.ArithRef | None = None
     ht: z3.ArithRef | None = None  # when the perceived cell becomes the next step's cell
-    he: z3.ArithRef | None = None  # 2*time of the heading change (+1: after the scan)
+    turned: z3.BoolRef | None = None  # a forward move with a turn (heading changes at cs)
+    straight: z3.BoolRef | None = None  # a forward move without (heading set after cs)
     sa: z3.ArithRef | None = None  # standing at g since
     sb: z3.ArithRef | None = None  # standing at g until (crossing start, next step, forever)
 
+    def where(self, test: Callable[[Local], bool]) -> z3.BoolRef:
+        """The selected state passes `test` (a disjunction of selectors)."""
+        return fast_or(*[v for x, v in self.sel.items() if test(x)])
+
+    def at(self, gs: set[int]) -> z3.BoolRef:
+        """The selected state is at one of the route positions `gs`."""
+        return fast_or(*[v for x, v in self.sel.items() if x.g in gs])
+
 
 class RobotUnrolling:
-    """One robot's K steps: state variables, outcomes and times."""
+    """One robot's K steps: selected states and edges, outcomes and times."""
 
     def __init__(self, enc: Encoding, r: RobotFacts, layers: Layers, depth: int) -> None:
+        self.enc = enc
         self.r = r
         self.layers = layers
         self.depth = depth
         p = f"{r.id}_"
         self.p = p
         f = enc.f
+        # the phase in ms (not index * step: every time constraint stays a difference)
+        self.free_phase = r.phase is None
         if r.phase is None:
-            self.ph: z3.ArithRef | None = z3.Int(p + "ph")
-            enc.add(self.ph >= 0, self.ph < f.phase_choices)
-            self.phase: z3.ArithRef = self.ph * f.phase_step
+            self.phase: z3.ArithRef = z3.Int(p + "ph")
+            enc.add(member(self.phase, range(0, f.phase_choices * f.phase_step, f.phase_step)))
         else:
-            self.ph = None
             self.phase = z3.IntVal(r.phase)
-        self.steps: list[Step] = []
-        for s in range(depth + 1):
-            names = ("mode", "g", "rb", "head", "waits", "replans", "bg", "back", "backed", "t",
-                     "x", "y")
-            self.steps.append(Step(*[z3.Int(f"{p}{n}{s}") for n in names]))
+        s0 = Local(INIT, r.start_g, r.start_g, r.head0)
+        self.steps: list[Step] = [Step(z3.Int(f"{p}t0"), {s0: z3.BoolVal(True)})]
+        for s in range(depth):
+            st = self.steps[s]
+            into: dict[Local, list[z3.BoolRef]] = {}
+            for i, x in enumerate(sorted(st.sel)):
+                outs = list(layers.successors(f, r, x, s))
+                for j, (kind, y, b) in enumerate(outs):
+                    var = st.sel[x] if len(outs) == 1 else z3.Bool(f"{p}e{s}_{i}_{j}")
+                    st.edges.append(Edge(x, kind, y, b, var))
+                    into.setdefault(y, []).append(var)
+            # one target: surely selected (exactly one edge is taken at every step)
+            nxt = Step(z3.Int(f"{p}t{s + 1}"), {
+                y: z3.BoolVal(True) if len(into) == 1 else z3.Bool(f"{p}s{s + 1}_{i}")
+                for i, (y, _vs) in enumerate(sorted(into.items()))})
+            self.steps.append(nxt)
+            enc.link(self, s, into)
+        self._cells: dict[int, dict[int, z3.BoolRef]] = {}
+        self._heads: dict[int, dict[int, z3.BoolRef]] = {}
 
     def domain(self, s: int) -> set[Local]:
-        return self.layers.states[min(s, len(self.layers.states) - 1)]
+        return set(self.steps[min(s, self.depth)].sel)
 
-    def valid(self) -> z3.ArithRef:
-        """V: the time of the first step not unrolled (horizon + 1 once the robot is final)."""
-        last = self.steps[self.depth]
-        return z3.If(last.mode == FINAL, z3.IntVal(10**9), last.t)
+    def span(self, s: int, x: Local) -> tuple[int, int, int]:
+        """(earliest, latest decision time, earliest arrival) of state x at step s."""
+        return self.layers.spans[min(s, len(self.layers.spans) - 1)][x]
+
+    def cells(self, s: int, f: FleetFacts) -> dict[int, z3.BoolRef]:
+        """Per cell: the state selected at step s stands in it."""
+        got = self._cells.get(s)
+        if got is None:
+            by: dict[int, list[z3.BoolRef]] = {}
+            for x, v in self.steps[s].sel.items():
+                by.setdefault(f.cell(x.g), []).append(v)
+            got = self._cells[s] = {c: self.enc.define(f"{self.p}c{s}_{c}", fast_or(*vs))
+                                    for c, vs in by.items()}
+        return got
+
+    def heads(self, s: int) -> dict[int, z3.BoolRef]:
+        """Per heading: the state selected at step s has it."""
+        got = self._heads.get(s)
+        if got is None:
+            by: dict[int, list[z3.BoolRef]] = {}
+            for x, v in self.steps[s].sel.items():
+                by.setdefault(x.head, []).append(v)
+            got = self._heads[s] = {h: self.enc.define(f"{self.p}h{s}_{h}", fast_or(*vs))
+                                    for h, vs in by.items()}
+        return got
+
+    def final(self, s: int) -> z3.BoolRef:
+        return self.steps[s].where(lambda x: x.mode == FINAL)
+
 
 
 class Encoding:
@@ -194,21 +235,23 @@ class Encoding:
         self.f = f
         self.horizon = horizon
         self.constraints: list[z3.BoolRef] = []
+        self.defined = 0
+        self.dl = True  # every arithmetic atom a difference of two times (or a bound)
         self.robots = [RobotUnrolling(self, r, layers[r.id], depths[r.id]) for r in f.robots]
         self.big = horizon + 1
-        self._vis_cache: dict[tuple[int], list[dict[int, tuple[int, int] | list[int]]]] = {}
         self._window_cache: dict[tuple[int, int], dict[tuple[int, int], tuple[int, int]]] = {}
         self._stand_cache: dict[tuple[int, int], dict[int, tuple[int, int, int, int]]] = {}
         self._cells_cache: dict[int, list[set[int]]] = {}
+        self._vis = [set(v) for v in f.vis]
         for u in self.robots:
-            self._cells(u)
+            self._times(u)
         for u in self.robots:
             self._timing(u)
         for u in self.robots:
             self._decisions(u)
         self.min_valid = z3.Int("min_valid")
         for u in self.robots:
-            self.add(self.min_valid <= u.valid())
+            self.add(z3.Implies(z3.Not(u.final(u.depth)), self.min_valid <= u.steps[u.depth].t))
 
     def tick(self) -> None:
         """Building the formula is work too: stop at the deadline (jitter makes it big)."""
@@ -218,351 +261,338 @@ class Encoding:
     def add(self, *cs: z3.BoolRef | bool) -> None:
         self.constraints.extend(z3.BoolVal(c) if isinstance(c, bool) else c for c in cs)
 
+    def define(self, name: str, term: z3.BoolRef) -> z3.BoolRef:
+        """A named Boolean equal to `term` (a constant or a literal is returned as is): a
+        subterm many constraints read is then one solver variable, not one copy each."""
+        if z3.is_true(term) or z3.is_false(term) or z3.is_const(term) or (
+                z3.is_not(term) and z3.is_const(term.arg(0))):
+            return term
+        self.defined += 1
+        v = z3.Bool(f"d{self.defined}_{name}")
+        self.add(v == term)
+        return v
+
     # -- per robot ----------------------------------------------------------------------
-    def _cells(self, u: RobotUnrolling) -> None:
-        f = self.f
-        first = u.steps[0]
-        self.add(first.mode == INIT, first.g == u.r.start_g, first.rb == u.r.start_g,
-                 first.head == u.r.head0, first.waits == 0, first.replans == 0, first.bg == 0,
-                 first.back == 0, first.backed == 0, first.t == u.phase)
+    def link(self, u: RobotUnrolling, s: int, into: dict[Local, list[z3.BoolRef]]) -> None:
+        """Step s takes exactly one edge, out of the state it selected; the state of step
+        s + 1 is the target of that edge."""
+        st, nx = u.steps[s], u.steps[s + 1]
+        outs: dict[Local, list[z3.BoolRef]] = {}
+        for e in st.edges:
+            outs.setdefault(e.src, []).append(e.var)
+        for x, vs in outs.items():
+            if len(vs) > 1:
+                self.add(st.sel[x] == fast_or(*vs))
+        if len(st.edges) > 1:
+            self.add(z3.AtMost(*[e.var for e in st.edges], 1))
+        for y, vs in into.items():
+            self.add(nx.sel[y] == fast_or(*vs))
+
+    def _times(self, u: RobotUnrolling) -> None:
+        """Each step's time within what the control graph allows for its state."""
         for s, st in enumerate(u.steps):
-            dom = u.domain(s)
-            gs = {x.g for x in dom}
-            # each component within what the control graph allows at this step
-            for var, comp in ((st.mode, "mode"), (st.g, "g"), (st.rb, "rb"), (st.head, "head"),
-                              (st.replans, "replans")):
-                self.add(member(var, {getattr(x, comp) for x in dom}))
             if s > 0:
                 self.add(st.t >= u.steps[s - 1].t)
-            lo, hi = u.layers.times[min(s, len(u.layers.times) - 1)]
+            spans = {x: u.span(s, x) for x in st.sel}
+            lo = min(v[0] for v in spans.values())
+            hi = max(v[1] for v in spans.values())
             self.add(st.t >= lo, st.t <= hi)
-            # the same bounds per route position: implied, but they let the solver refute
-            # a far-fetched timing from g alone (measured 3-6x faster on the congested
-            # no_collision queries, where per-(g, mode, waits) bounds were slower)
-            by_g: dict[int, tuple[int, int]] = {}
-            for x, (xlo, xhi, _since) in u.layers.spans[min(s, len(u.layers.spans) - 1)].items():
-                old = by_g.get(x.g)
-                by_g[x.g] = (xlo, xhi) if old is None else (min(old[0], xlo), max(old[1], xhi))
-            if len(by_g) > 1:
-                for g, (glo, ghi) in sorted(by_g.items()):
-                    if glo > lo or ghi < hi:
-                        self.add(z3.Implies(st.g == g, fast_and(st.t >= glo, st.t <= ghi)))
-            self.add(st.x == lookup(st.g, gs, lambda g: f.rx[g]),
-                     st.y == lookup(st.g, gs, lambda g: f.ry[g]))
+            # the same bounds per state: implied, but they let the solver refute a
+            # far-fetched timing from the selected state alone
+            if len(spans) > 1:
+                for x, (xlo, xhi, _since) in spans.items():
+                    if xlo > lo or xhi < hi:
+                        self.add(z3.Implies(st.sel[x], fast_and(st.t >= xlo, st.t <= xhi)))
+        self.add(u.steps[0].t == u.phase)
 
     def _timing(self, u: RobotUnrolling) -> None:
         """Outcome-independent timing variables of each step (kinds come later)."""
-        f, r, p = self.f, u.r, u.p
+        p = u.p
         for s in range(u.depth):
             st, nx = u.steps[s], u.steps[s + 1]
-            dom = u.domain(s)
-            kinds = {k for x in dom for k, _t, _b in u.layers.successors(f, r, x, s)}
+            by_kind: dict[int, list[z3.BoolRef]] = {}
+            for e in st.edges:
+                by_kind.setdefault(e.kind, []).append(e.var)
             for k in (DONE, MOVE, WAIT, RECOVER, BACK, REPLAN, STUCK, IDLE):
-                st.kind[k] = z3.Bool(f"{p}k{k}_{s}") if k in kinds else z3.BoolVal(False)
-            self.add(z3.PbEq([(st.kind[k], 1) for k in kinds], 1) if len(kinds) > 1
-                     else st.kind[next(iter(kinds))])
+                st.kind[k] = fast_or(*by_kind.get(k, []))
             st.moving = fast_or(st.kind[MOVE], st.kind[BACK])
-            if MOVE in kinds or BACK in kinds:
-                st.jit = z3.Int(f"{p}j{s}")
-                self.add(st.jit >= -f.jitter, st.jit <= f.jitter)
-                gh = {(x.g, x.head) for x in dom if x.mode in (INIT, READY, WAITING)}
-                gb = {x.g for x in dom if x.mode == BACKING and x.g > 0}
-                # (g, head) as one key: g * 8 + head
-                turn = {g * 8 + h: r.turn[rotation(h, f.rdir[g])] for g, h in gh}
-                tt_fwd = lookup(st.g * 8 + st.head, turn, turn.__getitem__)
-                base_fwd = lookup(st.g, {g for g, _ in gh}, lambda g: r.cross[f.rdir[g] % 2])
-                base_back = lookup(st.g, gb, lambda g: r.cross[f.rdir[g - 1] % 2])
-                st.tt = z3.If(st.kind[MOVE], tt_fwd, z3.IntVal(0))
-                st.tc = z3.If(st.kind[MOVE], base_fwd, base_back) + st.jit
-                st.cs = st.t + st.tt
-                st.arr = st.cs + st.tc
-                st.ht = z3.If(st.moving, st.cs + (st.tc + 1) / 2, st.t)
-                st.he = z3.If(st.kind[MOVE], 2 * st.cs + z3.If(st.tt == 0, 1, -1), 2 * st.t + 1)
+            moves = [e for e in st.edges if e.kind in (MOVE, BACK)]
+            turned: list[z3.BoolRef] = []
+            straight: list[z3.BoolRef] = []
+            if moves:
+                # crossing start and arrival as variables defined per edge, every
+                # constraint a difference of two times (the solver's simplex then does
+                # difference logic; measured 2-3x faster than tt/tc/jit terms, DESIGN-NOTES)
+                st.cs, st.arr, st.ht = (z3.Int(f"{p}{n}{s}") for n in ("cs", "arr", "ht"))
+                st.tc = st.arr - st.cs
+                by_cross: dict[int, list[z3.BoolRef]] = {}
+                for e in moves:
+                    turn, cross = self.move_times(u, e)
+                    if e.kind == MOVE:
+                        (straight if turn == 0 else turned).append(e.var)
+                    by_cross.setdefault(cross, []).append(e.var)
+                    self.add(z3.Implies(e.var, st.cs - st.t == turn))
+                self._durations(st, s, u, by_cross)
+                self.add(z3.Implies(z3.Not(st.moving), fast_and(
+                    st.ht == st.t, st.cs == st.t, st.arr == st.t)))
             else:
                 st.ht = st.t
-                st.he = 2 * st.t + 1
-            if RECOVER in kinds:
-                st.bsel = z3.Int(f"{p}b{s}")
-                self.add(st.bsel >= 0, st.bsel < len(f.backoff))
+            st.turned, st.straight = fast_or(*turned), fast_or(*straight)
             # standing intervals (no_collision)
-            if s == 0:
-                st.sa = z3.IntVal(0)
-            else:
-                prev = u.steps[s - 1]
-                assert prev.sa is not None
-                st.sa = prev.sa if prev.arr is None else z3.If(prev.moving, prev.arr, prev.sa)
             final = fast_or(st.kind[DONE], st.kind[STUCK], st.kind[IDLE])
+            st.sb = z3.Int(f"{p}sb{s}")
+            self.add(z3.Implies(final, st.sb == self.big),
+                     z3.Implies(fast_and(z3.Not(final), z3.Not(st.moving)), st.sb == nx.t))
             if st.cs is not None:
-                st.sb = z3.If(st.moving, st.cs, z3.If(final, self.big, nx.t))
+                self.add(z3.Implies(st.moving, st.sb == st.cs))
+        for s, st in enumerate(u.steps):
+            prev = u.steps[s - 1] if s > 0 else None
+            if prev is None:
+                st.sa = z3.IntVal(0)
+            elif prev.arr is None:
+                st.sa = prev.sa
             else:
-                st.sb = z3.If(final, self.big, nx.t)
-        last = u.steps[u.depth]
-        before = u.steps[u.depth - 1] if u.depth > 0 else None
-        if before is None:
-            last.sa = z3.IntVal(0)
-        elif before.arr is not None:
-            last.sa = z3.If(before.moving, before.arr, before.sa)
-        else:
-            last.sa = before.sa
+                assert prev.sa is not None and prev.moving is not None
+                st.sa = z3.Int(f"{p}sa{s}")
+                self.add(z3.Implies(prev.moving, st.sa == prev.arr),
+                         z3.Implies(z3.Not(prev.moving), st.sa == prev.sa))
+
+    def _durations(self, st: Step, s: int, u: RobotUnrolling,
+                   by_cross: dict[int, list[z3.BoolRef]]) -> None:
+        """The crossing duration tc = arr - cs (table time +- jitter) and the half event
+        ht = cs + (tc + 1) / 2 of a moving step. Every constraint is a difference of two
+        times, so the formula stays in difference logic (`dl`): with jitter, one Boolean
+        per jitter value (at most JITTER_ENUM of them), else the half event's `2 * ht`."""
+        J = self.f.jitter
+        assert st.tc is not None and st.ht is not None and st.cs is not None
+        half = st.ht - st.cs
+        if J == 0:
+            for cross, vs in by_cross.items():
+                self.add(z3.Implies(fast_or(*vs), fast_and(st.tc == cross,
+                                                           half == (cross + 1) // 2)))
+            return
+        if 2 * J + 1 > JITTER_ENUM:
+            self.dl = False
+            for cross, vs in by_cross.items():
+                self.add(z3.Implies(fast_or(*vs), fast_and(
+                    st.tc >= cross - J, st.tc <= cross + J, 2 * half >= st.tc,
+                    2 * half <= st.tc + 1)))
+            return
+        js = [z3.Bool(f"{u.p}jv{s}_{j + J}") for j in range(-J, J + 1)]
+        self.add(z3.Implies(st.moving, z3.PbEq([(v, 1) for v in js], 1)))
+        for cross, vs in by_cross.items():
+            on = fast_or(*vs)
+            for j, v in zip(range(-J, J + 1), js, strict=True):
+                self.add(z3.Implies(fast_and(on, v), fast_and(
+                    st.tc == cross + j, half == (cross + j + 1) // 2)))
+
+    def move_times(self, u: RobotUnrolling, e: Edge) -> tuple[int, int]:
+        """(turn, table crossing time) of a move or back-step edge."""
+        f, r, x = self.f, u.r, e.src
+        if e.kind == MOVE:
+            return r.turn[rotation(x.head, f.rdir[x.g])], r.cross[f.rdir[x.g] % 2]
+        return 0, r.cross[f.rdir[x.g - 1] % 2]
 
     def _scan(self, u: RobotUnrolling, s: int) -> z3.ArithRef:
         """The time of the latest scan of robot u at or before step s's time."""
         st = u.steps[s]
-        m = z3.Int(f"{u.p}m{s}")
-        rate = self.f.rate
-        sigma = u.phase + m * rate
-        lo, hi = u.layers.times[min(s, len(u.layers.times) - 1)]
-        self.add(m >= max(0, (lo - rate) // rate), m <= hi // rate + 1,
-                 sigma <= st.t, st.t < sigma + rate)
+        lo, hi = self._t_bounds(u, s)
+        sigma = self._scan_instant(u, f"sg{s}", lo - self.f.rate, hi)
+        self.add(sigma <= st.t, st.t < sigma + self.f.rate)
         return sigma
 
-    def _own(self, u: RobotUnrolling, s: int, sigma: z3.ArithRef
-             ) -> tuple[z3.ArithRef, z3.ArithRef, z3.ArithRef]:
-        """The robot's own perceived cell and heading at its scan `sigma` (before step s)."""
-        x, y, h = u.steps[0].x, u.steps[0].y, u.steps[0].head
-        sig_lo, sig_hi = self._sigma_bounds(u, s)
-        for q in range(s):
-            st, nx = u.steps[q], u.steps[q + 1]
-            assert st.ht is not None and st.he is not None
-            # a step's change that the asserted time bounds place surely before (after)
-            # every possible scan time is taken (dropped) outright: the chain then spans
-            # only the few steps near the scan, not the whole prefix
-            ht_lo, ht_hi = self._ht_bounds(u, q)
-            if ht_hi <= sig_lo:
-                x, y = nx.x, nx.y
-            elif ht_lo <= sig_hi:
-                x = z3.If(st.ht <= sigma, nx.x, x)
-                y = z3.If(st.ht <= sigma, nx.y, y)
-            if 2 * ht_hi + 1 <= 2 * sig_lo:
-                h = nx.head
-            elif 2 * ht_lo - 1 <= 2 * sig_hi:
-                h = z3.If(st.he <= 2 * sigma, nx.head, h)
-        return x, y, h
+    def _scan_instant(self, u: RobotUnrolling, name: str, lo: int, hi: int) -> z3.ArithRef:
+        """A variable that is one of u's scan instants phase + k * rate, k with the instant
+        in [lo, hi] (as far as the phase range lets one tell): one equality `sigma -
+        phase = k * rate` per k, so the solver sees differences of times only."""
+        rate, top = self.f.rate, (self.f.phase_choices - 1) * self.f.phase_step
+        ks = range(max(0, (lo - top) // rate), max(0, hi // rate + 1) + 1)
+        sigma = z3.Int(f"{u.p}{name}")
+        self.add(fast_or(*[sigma - u.phase == k * rate for k in ks]))
+        return sigma
+
+    def _t_bounds(self, u: RobotUnrolling, s: int) -> tuple[int, int]:
+        """Bounds of step s's time, from the control graph's time spans."""
+        lo, hi = u.layers.times[min(s, len(u.layers.times) - 1)]
+        return lo, hi
+
+    def _perceived(self, v: RobotUnrolling, sigma: z3.ArithRef, sig_lo: int, sig_hi: int,
+                   upto: int, relevant: Callable[[int], bool], head: bool = False
+                   ) -> list[tuple[z3.BoolRef, int]]:
+        """(indicator, q + 1) per candidate step q (-1: none) of robot v whose change is the
+        latest at or before `sigma` among v's steps before `upto`: the state after step q
+        is then what a scan at sigma perceives (its cell, or with `head` its heading: the
+        half event `ht`, the heading change `he`). Steps whose change the asserted time
+        bounds place surely before (after) every possible sigma are taken (dropped)
+        outright, so only the few steps near the scan are candidates."""
+        def taken(q: int) -> z3.BoolRef | bool:
+            st = v.steps[q]
+            lo, hi = self._ht_bounds(v, q)
+            if head:
+                # a turn ends at cs, before a scan at that instant; a straight move sets
+                # the heading just after (the old 2 * time + 1 convention)
+                if hi < sig_lo:
+                    return True
+                if lo > sig_hi:
+                    return False
+                if st.cs is None:
+                    return False
+                assert st.turned is not None and st.straight is not None
+                return fast_or(fast_and(st.turned, st.cs <= sigma),
+                               fast_and(st.straight, st.cs < sigma))
+            assert st.ht is not None
+            if hi <= sig_lo:
+                return True
+            if lo > sig_hi:
+                return False
+            return st.ht <= sigma
+
+        cands: list[tuple[int, z3.BoolRef | bool]] = [(-1, True)]
+        for q in range(upto):
+            tk = taken(q)
+            if tk is False:
+                break
+            if tk is True:
+                cands = []
+            cands.append((q, tk))
+        out = []
+        for i, (q, tk) in enumerate(cands):
+            if not relevant(q + 1):
+                continue
+            nxt = cands[i + 1][1] if i + 1 < len(cands) else False
+            ind = fast_and(tk if isinstance(tk, z3.BoolRef) else z3.BoolVal(tk),
+                           z3.Not(nxt) if isinstance(nxt, z3.BoolRef) else z3.BoolVal(not nxt))
+            if not z3.is_false(ind):
+                out.append((self.define("at", ind), q + 1))
+        return out
 
     def _sigma_bounds(self, u: RobotUnrolling, s: int) -> tuple[int, int]:
         """Bounds of the scan time step s reads (t - rate < sigma <= t)."""
-        lo, hi = u.layers.times[min(s, len(u.layers.times) - 1)]
+        lo, hi = self._t_bounds(u, s)
         return lo - self.f.rate + 1, hi
 
     def _ht_bounds(self, u: RobotUnrolling, q: int) -> tuple[int, int]:
         """Bounds of step q's change time `ht` (and of `he` / 2, up to one), implied by the
         asserted bounds of t: t <= ht <= t + turn + (crossing + jitter + 1) / 2."""
-        lo, hi = u.layers.times[min(q, len(u.layers.times) - 1)]
+        lo, hi = self._t_bounds(u, q)
         r = u.r
         return lo, hi + max(r.turn) + (max(r.cross) + self.f.jitter + 1) // 2 + 1
 
-    def _neighbourhood(self, u: RobotUnrolling, s: int) -> set[int]:
-        """Cells whose occupant can block step s (lane of the next move, or the cell behind)."""
+    def _lane(self, u: RobotUnrolling, x: Local) -> list[int]:
+        """The cells whose occupant blocks state x's next move."""
         f = self.f
+        cx, cy = f.rx[x.g], f.ry[x.g]
+        return [(cy + dy) * f.width + cx + dx for dx, dy in u.r.lanes[f.rdir[x.g]]
+                if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height]
+
+    def _neighbourhood(self, u: RobotUnrolling, s: int) -> set[int]:
+        """Cells whose occupant can block step s (lane of the next move, or the cell behind),
+        for the states with more than one outcome (the others do not read the record)."""
         out: set[int] = set()
-        for x in u.domain(s):
-            if x.mode == FINAL:
-                continue
-            cx, cy = f.rx[x.g], f.ry[x.g]
+        for x in self._reading(u, s):
             if x.mode in (INIT, READY, WAITING):
-                for dx, dy in u.r.lanes[f.rdir[x.g]]:
-                    if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height:
-                        out.add((cy + dy) * f.width + cx + dx)
+                out.update(self._lane(u, x))
             elif x.g > 0:
-                out.add(f.cell(x.g - 1))
+                out.add(self.f.cell(x.g - 1))
         return out
 
+    def _reading(self, u: RobotUnrolling, s: int) -> set[Local]:
+        """The states of step s whose outcome depends on the scan record."""
+        n: dict[Local, int] = {}
+        for e in u.steps[s].edges:
+            n[e.src] = n.get(e.src, 0) + 1
+        return {x for x, k in n.items() if k > 1}
+
     def _record(self, u: RobotUnrolling, s: int, v: RobotUnrolling, sigma: z3.ArithRef,
-                near_cells: set[int]) -> tuple[z3.BoolRef, z3.ArithRef, z3.ArithRef] | None:
-        """(near, x, y): robot v's perceived cell at sigma, when it can matter to step s."""
+                near_cells: set[int]) -> dict[int, z3.BoolRef]:
+        """Per cell of `near_cells`: robot v's perceived cell at sigma is that cell."""
         f = self.f
         cached = self._cells_cache.get(v.r.k)
         if cached is None:
-            cached = [{f.cell(g) for g in {x.g for x in v.domain(q)}}
-                      for q in range(v.depth + 1)]
+            cached = [{f.cell(x.g) for x in v.steps[q].sel} for q in range(v.depth + 1)]
             self._cells_cache[v.r.k] = cached
-        cells_after = cached[1:]
-        init_cells = cached[0]
         sig_lo, sig_hi = self._sigma_bounds(u, s)
-
-        def may_hold(q: int) -> bool:
-            """v's cell after step q can be its perceived cell at some possible sigma."""
-            if self._ht_bounds(v, q)[0] > sig_hi:
-                return False
-            return q + 1 >= v.depth or self._ht_bounds(v, q + 1)[1] > sig_lo
-
-        rel = [q for q in range(v.depth) if cells_after[q] & near_cells and may_hold(q)]
-        init_rel = bool(init_cells & near_cells) and (
-            v.depth == 0 or self._ht_bounds(v, 0)[1] > sig_lo)
-        if not rel and not init_rel:
-            return None
-        rx = z3.Int(f"rec_{u.p}{s}_{v.r.id}_x")
-        ry = z3.Int(f"rec_{u.p}{s}_{v.r.id}_y")
-        inds = []
-        if init_rel:
-            first = v.steps[0]
-            assert first.ht is not None
-            ind = sigma < first.ht if v.depth > 0 else z3.BoolVal(True)
-            inds.append(ind)
-            self.add(z3.Implies(ind, fast_and(rx == first.x, ry == first.y)))
-        for q in rel:
-            st, nx = v.steps[q], v.steps[q + 1]
-            assert st.ht is not None
-            ind = st.ht <= sigma
-            if q + 1 < v.depth:
-                later = v.steps[q + 1].ht
-                assert later is not None
-                ind = fast_and(ind, sigma < later)
-            inds.append(ind)
-            self.add(z3.Implies(ind, fast_and(rx == nx.x, ry == nx.y)))
-        return fast_or(*inds), rx, ry
-
-    def _visible(self, h: z3.ArithRef, dx: z3.ArithRef, dy: z3.ArithRef, box: int
-                 ) -> z3.BoolRef:
-        """VIS[h, (dx, dy)] within the box that matters: per heading and dx, the visible dy
-        form an interval (checked; a non-interval column is spelled out)."""
-        f = self.f
-        b = min(box, f.vis_reach)
-        key = (b,)
-        per_head = self._vis_cache.get(key)
-        if per_head is None:
-            per_head = []
-            for head in range(8):
-                cols: dict[int, list[int]] = {}
-                for ox, oy in f.vis[head]:
-                    if abs(ox) <= b and abs(oy) <= b:
-                        cols.setdefault(ox, []).append(oy)
-                spans: dict[int, tuple[int, int] | list[int]] = {}
-                for ox, ys in cols.items():
-                    ys.sort()
-                    spans[ox] = (ys[0], ys[-1]) if ys == list(range(ys[0], ys[-1] + 1)) else ys
-                per_head.append(spans)
-            self._vis_cache[key] = per_head
-        out: z3.BoolRef = z3.BoolVal(False)
-        inside = fast_and(dx >= -b, dx <= b)
-        for head in range(8):
-            spans = per_head[head]
-            los = {ox: sp[0] for ox, sp in spans.items() if isinstance(sp, tuple)}
-            his = {ox: sp[1] for ox, sp in spans.items() if isinstance(sp, tuple)}
-            cond = fast_and(member(dx, los), lookup(dx, los, los.__getitem__, 1) <= dy,
-                          dy <= lookup(dx, his, his.__getitem__, 0))
-            for ox, sp in spans.items():
-                if isinstance(sp, list):
-                    cond = fast_or(cond, fast_and(dx == ox, member(dy, sp)))
-            out = z3.If(h == head, fast_and(inside, cond), out)
-        return out
+        cands = self._perceived(v, sigma, sig_lo, sig_hi, v.depth,
+                                lambda q: bool(cached[q] & near_cells))
+        out: dict[int, list[z3.BoolRef]] = {}
+        for ind, q in cands:
+            for c, at in v.cells(q, f).items():
+                if c in near_cells:
+                    out.setdefault(c, []).append(fast_and(ind, at))
+        return {c: fast_or(*ts) for c, ts in out.items()}
 
     def _decisions(self, u: RobotUnrolling) -> None:
-        f, r = self.f, u.r
-        lane_reach = max((max(abs(a), abs(b)) for ls in r.lanes for a, b in ls), default=1)
-        cmin = min(r.cross) - f.jitter
-        box = lane_reach + 2 + f.rate // max(1, cmin) + 1
+        f = self.f
         for s in range(u.depth):
             self.tick()
             st, nx = u.steps[s], u.steps[s + 1]
-            dom = u.domain(s)
-            deciding = [x for x in dom if x.mode != FINAL]
+            deciding = [x for x in st.sel if x.mode != FINAL]
             sigma = self._scan(u, s) if deciding else st.t
-            near_cells = self._neighbourhood(u, s)
-            blocked: list[z3.BoolRef] = []
-            behind: list[z3.BoolRef] = []
-            own: tuple[z3.ArithRef, z3.ArithRef, z3.ArithRef] | None = None
-            gs = {x.g for x in deciding}
-            g_fwd = {x.g for x in deciding if x.mode != BACKING}
-            g_back = {x.g for x in deciding if x.mode == BACKING and x.g > 0}
-            d = lookup(st.g, g_fwd, lambda g: f.rdir[g])
-            bx = lookup(st.g, g_back, lambda g: f.rx[g - 1])
-            by = lookup(st.g, g_back, lambda g: f.ry[g - 1])
-            dirs = {f.rdir[g] for g in g_fwd}
-            for v in self.robots:
-                if v is u or not near_cells:
-                    continue
-                rec = self._record(u, s, v, sigma, near_cells)
-                if rec is None:
-                    continue
-                if own is None:
-                    own = self._own(u, s, sigma)
-                near, rx, ry = rec
-                seen = fast_and(near, self._visible(own[2], rx - own[0], ry - own[1], box))
-                ox, oy = rx - st.x, ry - st.y
-                lane: z3.BoolRef = z3.BoolVal(False)
-                for dv in sorted(dirs):
-                    offs = r.lanes[dv]
-                    hit = fast_or(*[fast_and(ox == a, oy == b) for a, b in sorted(offs)]) \
-                        if offs else z3.BoolVal(False)
-                    lane = z3.If(d == dv, hit, lane)
-                blocked.append(fast_and(seen, lane))
-                if g_back:
-                    behind.append(fast_and(seen, rx == bx, ry == by))
-            is_blocked = fast_or(*blocked) if blocked else z3.BoolVal(False)
-            occupied = fast_or(*behind) if behind else z3.BoolVal(False)
-            # where the fleet's time-aware exploration found no robot can be recorded (in
-            # the lane, behind), the record is not read: the step then follows exactly the
-            # successors its layers were built with, whatever a record beyond the valid
-            # prefix says (so such steps stay satisfiable, and inside the layers)
-            never = {g for g in g_fwd if not u.layers.gate(s, g)[0]}
-            if never and blocked:
-                is_blocked = fast_and(z3.Not(member(st.g, never)), is_blocked)
-            never_b = {g for g in g_back if not u.layers.gate(s, g)[1]}
-            if never_b and behind:
-                occupied = fast_and(z3.Not(member(st.g, never_b)), occupied)
-            at_goal = member(st.g, {g for g in gs if f.cell(g) in r.goal})
-            k = st.kind
-            m = st.mode
-            deciding_m = fast_or(m == INIT, m == READY)
-            self.add(
-                k[DONE] == fast_and(deciding_m, at_goal),
-                k[MOVE] == fast_or(fast_and(deciding_m, z3.Not(at_goal), z3.Not(is_blocked)),
-                                 fast_and(m == WAITING, z3.Not(is_blocked))),
-                k[WAIT] == fast_or(fast_and(deciding_m, z3.Not(at_goal), is_blocked),
-                                 fast_and(m == WAITING, is_blocked, st.waits + 1 < r.maxwait)),
-                k[RECOVER] == fast_and(m == WAITING, is_blocked, st.waits + 1 >= r.maxwait),
-                k[IDLE] == (m == FINAL),
-            )
-            rbs = {x.rb for x in dom if x.mode == BACKING}
-            can_back = fast_and(st.back > 0, st.g != st.rb, z3.Not(occupied))
-            bgs = {(x.bg, x.backed) for x in dom if x.mode == BACKING}
-            route = lookup(st.bg * 8 + st.backed, [bg * 8 + bd for bg, bd in bgs],
-                           lambda c: f.detour_of(c // 8, c % 8), -1)
-            new_g = lookup(route, {f.detour_of(bg, bd) for bg, bd in bgs},
-                           lambda rt: f.rbase[rt] if rt >= 0 else -1, -1)
-            may_replan = fast_and(st.replans < f.max_replans, route >= 0)
-            del rbs
-            self.add(
-                k[BACK] == fast_and(m == BACKING, can_back),
-                k[REPLAN] == fast_and(m == BACKING, z3.Not(can_back), may_replan),
-                k[STUCK] == fast_and(m == BACKING, z3.Not(can_back), z3.Not(may_replan)),
-            )
-            # next state
-            nt = st.t
-            if st.arr is not None:
-                arrival = st.arr
-                if f.scan_first:
-                    mm = z3.Int(f"{u.p}ma{s}")
-                    arrival = u.phase + mm * f.rate
-                    self.add(z3.Implies(k[MOVE], fast_and(arrival >= st.arr,
-                                                        arrival - f.rate < st.arr)))
-                    nt = z3.If(k[MOVE], arrival, z3.If(k[BACK], st.arr, nt))
+            reading = self._reading(u, s)
+            if reading:
+                self._guards(u, s, sigma, reading)
+            # next time, per edge
+            nxt_scan = sigma + f.rate
+            for e in st.edges:
+                if e.kind in (MOVE, BACK):
+                    assert st.arr is not None
+                    if f.scan_first and e.kind == MOVE:
+                        lo, hi = self._t_bounds(u, s + 1)
+                        arrival = self._scan_instant(u, f"ma{s}", lo, hi)
+                        self.add(z3.Implies(e.var, fast_and(nx.t == arrival,
+                                                            arrival >= st.arr,
+                                                            arrival - f.rate < st.arr)))
+                    else:
+                        self.add(z3.Implies(e.var, nx.t == st.arr))
+                elif e.kind == WAIT or (e.kind == REPLAN and f.scan_first):
+                    self.add(z3.Implies(e.var, nx.t == nxt_scan))
                 else:
-                    nt = z3.If(st.moving, st.arr, nt)
-            next_scan = sigma + f.rate
-            nt = z3.If(k[WAIT], next_scan, nt)
-            if f.scan_first:
-                nt = z3.If(k[REPLAN], next_scan, nt)
-            backoff = lookup(st.bsel, range(len(f.backoff)), lambda b: f.backoff[b]) \
-                if st.bsel is not None else z3.IntVal(0)
-            self.add(
-                nx.t == nt,
-                nx.mode == z3.If(fast_or(k[DONE], k[STUCK], k[IDLE]), FINAL,
-                                 z3.If(fast_or(k[MOVE], k[REPLAN]), READY,
-                                       z3.If(k[WAIT], WAITING, BACKING))),
-                nx.g == z3.If(k[MOVE], st.g + 1, z3.If(k[BACK], st.g - 1,
-                                                       z3.If(k[REPLAN], new_g, st.g))),
-                nx.rb == z3.If(k[REPLAN], new_g, st.rb),
-                nx.head == z3.If(k[MOVE], d, st.head),
-                nx.waits == z3.If(k[WAIT], z3.If(m == WAITING, st.waits + 1, 0),
-                                  z3.If(k[RECOVER], st.waits + 1,
-                                        z3.If(k[REPLAN], 0, st.waits))),
-                nx.replans == z3.If(fast_or(k[REPLAN], k[STUCK]), st.replans + 1, st.replans),
-                nx.bg == z3.If(fast_and(k[WAIT], m != WAITING), st.g, st.bg),
-                nx.back == z3.If(k[RECOVER], backoff, z3.If(k[BACK], st.back - 1, st.back)),
-                nx.backed == z3.If(k[RECOVER], 0, z3.If(k[BACK], st.backed + 1, st.backed)),
-            )
+                    self.add(z3.Implies(e.var, nx.t == st.t))
+
+    def _guards(self, u: RobotUnrolling, s: int, sigma: z3.ArithRef,
+                reading: set[Local]) -> None:
+        """The record decides the edge of every state with more than one outcome: a move
+        (back step) iff no robot is recorded in its lane (the cell behind)."""
+        f = self.f
+        st = u.steps[s]
+        near_cells = self._neighbourhood(u, s)
+        recs = [self._record(u, s, v, sigma, near_cells) for v in self.robots if v is not u]
+        recorded = {c: fast_or(*[rc[c] for rc in recs if c in rc])
+                    for c in near_cells if any(c in rc for rc in recs)}
+        seen: dict[int, z3.BoolRef] = {}
+        if recorded:
+            sig_lo, sig_hi = self._sigma_bounds(u, s)
+            own_cells = [(ind, c, at) for ind, q in self._perceived(
+                u, sigma, sig_lo, sig_hi, s, lambda q: True)
+                for c, at in u.cells(q, f).items()]
+            own_heads = [(ind, h, at) for ind, q in self._perceived(
+                u, sigma, sig_lo, sig_hi, s, lambda q: True, head=True)
+                for h, at in u.heads(q).items()]
+            for c, rec in recorded.items():
+                cx, cy = c % f.width, c // f.width
+                terms = []
+                for hi_, h, hat in own_heads:
+                    vis = self._vis[h]
+                    cells = [fast_and(ci, cat) for ci, oc, cat in own_cells
+                             if (cx - oc % f.width, cy - oc // f.width) in vis]
+                    if cells:
+                        terms.append(fast_and(hi_, hat, fast_or(*cells)))
+                seen[c] = self.define("seen", fast_and(rec, fast_or(*terms)))
+
+        def any_seen(cells: Iterable[int]) -> z3.BoolRef:
+            return fast_or(*[seen[c] for c in cells if c in seen])
+
+        for e in st.edges:
+            x = e.src
+            if x not in reading:
+                continue
+            if x.mode in (INIT, READY, WAITING):
+                blocked = any_seen(self._lane(u, x))
+                self.add(z3.Implies(e.var, blocked if e.kind in (WAIT, RECOVER)
+                                    else z3.Not(blocked)))
+            else:
+                occupied = any_seen([f.cell(x.g - 1)]) if x.g > 0 else z3.BoolVal(False)
+                self.add(z3.Implies(e.var, z3.Not(occupied) if e.kind == BACK else occupied))
 
     # -- properties -----------------------------------------------------------------------
     def covered_by(self, *times: z3.ArithRef) -> z3.BoolRef:
@@ -591,7 +621,7 @@ class Encoding:
                 if not bad:
                     continue
                 when = z3.IntVal(0) if s == 0 else u.steps[s - 1].t
-                terms.append(fast_and(member(st.g, bad), when <= self.horizon,
+                terms.append(fast_and(st.at(bad), when <= self.horizon,
                                     self.covered_by(when)))
         return fast_or(*terms) if terms else z3.BoolVal(False)
 
@@ -600,7 +630,7 @@ class Encoding:
         out = {}
         for u in self.robots:
             last = u.steps[u.depth]
-            out[u.r.id] = fast_and(last.mode != FINAL, last.t <= self.horizon)
+            out[u.r.id] = fast_and(z3.Not(u.final(u.depth)), last.t <= self.horizon)
         return out
 
     def no_collision(self) -> z3.BoolRef:
@@ -699,11 +729,11 @@ class Encoding:
 
     def _in_cell(self, st: Step, base: int, cell: tuple[int, int]) -> z3.BoolRef:
         """The step's crossing duration lies in `cell` (nothing to say for the whole range)."""
-        assert st.jit is not None
-        lo, hi = cell[0] - base, cell[1] - base
-        if lo <= -self.f.jitter and hi >= self.f.jitter:
+        assert st.tc is not None
+        if cell[0] <= base - self.f.jitter and cell[1] >= base + self.f.jitter:
             return z3.BoolVal(True)
-        return st.jit == lo if lo == hi else fast_and(st.jit >= lo, st.jit <= hi)
+        return st.tc == cell[0] if cell[0] == cell[1] else fast_and(st.tc >= cell[0],
+                                                                      st.tc <= cell[1])
 
     def _pair(self, a: RobotUnrolling, b: RobotUnrolling, d2: object) -> list[z3.BoolRef]:
         from fractions import Fraction
@@ -733,9 +763,9 @@ class Encoding:
         def crossing(u: RobotUnrolling, s: int, g: int, g2: int) -> z3.BoolRef:
             got = memo.get((u.r.id, s, g, g2))  # one term per move, shared by its pairs
             if got is None:
-                st, nx = u.steps[s], u.steps[s + 1]
-                assert st.moving is not None
-                got = memo[u.r.id, s, g, g2] = fast_and(st.moving, st.g == g, nx.g == g2)
+                got = memo[u.r.id, s, g, g2] = fast_or(*[
+                    e.var for e in u.steps[s].edges
+                    if e.kind in (MOVE, BACK) and e.src.g == g and e.dst.g == g2])
             return got
 
         # both crossing
@@ -746,7 +776,7 @@ class Encoding:
                 sta, stb = a.steps[sa], b.steps[sb]
                 assert sta.cs is not None and stb.cs is not None
                 delta = stb.cs - sta.cs
-                when = fast_and(zmax(sta.cs, stb.cs) <= h, self.covered_by(sta.t, stb.t))
+                when = fast_and(sta.cs <= h, stb.cs <= h, self.covered_by(sta.t, stb.t))
                 cands = []
                 for ga, ga2 in moves_a[sa]:
                     pa, pa2 = xy(ga), xy(ga2)
@@ -819,15 +849,23 @@ class Encoding:
                     if not cands:
                         continue
                     for lo_t, hi_t, commit in segments:
+                        # in the crossing's clock: c0 = max(lo_t, cs) - cs is the start of
+                        # the overlap, c1 = min(hi_t, arr, h) - cs its end; the comparisons
+                        # below are the same, spelled out per argument of max and min (no
+                        # ite terms)
                         c0 = zmax(lo_t, stu.cs) - stu.cs
                         c1 = zmin(zmin(hi_t, stu.arr), z3.IntVal(h)) - stu.cs
-                        when = fast_and(c0 <= c1, self.covered_by(stu.t, commit))
+                        ends = (hi_t, stu.arr, z3.IntVal(h))
+                        when = fast_and(*[a <= b for a in (lo_t, stu.cs) for b in ends],
+                                        self.covered_by(stu.t, commit))
                         alts = []
                         for gu, gu2, gv, skey, base_u, uvec, e, wins in cands:
-                            guard = fast_and(crossing(u, su, gu, gu2), stv.g == gv)
+                            guard = fast_and(crossing(u, su, gu, gu2),
+                                             stv.at({gv}))
                             alts.append(fast_and(guard, fast_or(*[
-                                fast_and(self._in_cell(stu, base_u, cu), c0 <= whi, c1 >= wlo)
-                                for cu, (wlo, whi) in wins])))
+                                fast_and(self._in_cell(stu, base_u, cu), lo_t - stu.cs <= whi,
+                                         *[b - stu.cs >= wlo for b in ends])
+                                for cu, (wlo, whi) in wins if whi >= 0])))
                             self.hits.append(Hit(skey, fast_and(guard, when), uvec, None, e, d2,
                                                  (stu, base_u), None, None, (c0, c1)))
                         out.append(fast_and(fast_or(*alts), when))
@@ -876,9 +914,9 @@ class Hit:
     def durations(self, val: Callable[[z3.ArithRef], int]) -> tuple[int, ...]:
         """The crossing durations a model gives the candidate's moves."""
         out = []
-        for st, base in self.sides():
-            assert st.jit is not None
-            out.append(base + val(st.jit))
+        for st, _base in self.sides():
+            assert st.tc is not None
+            out.append(val(st.tc))
         return tuple(out)
 
     def collides(self, cells: list[tuple[int, int]], val: Callable[[z3.ArithRef], int]
@@ -913,6 +951,7 @@ class TimestampBmc:
         self.calls = 0
         self.solver_s = 0.0
         self.cells = DurationCells(self.facts.jitter)  # kept over deepening rounds
+        self.dl = False  # the current formula is in difference logic
 
     def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
         t0 = time.monotonic()
@@ -944,6 +983,7 @@ class TimestampBmc:
                 enc = Encoding(self.model, f, layers, depths, self.horizon, deadline,
                                self.cells)
                 queries = self._queries(enc, open_props)
+                self.dl = enc.dl
             except OutOfTime:
                 stopped = "timeout"
                 self.progress("z3 timestamps: the deadline passed while building the formula")
@@ -1122,6 +1162,8 @@ class TimestampBmc:
                ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
         """sat/unsat of `term` under the unrolling (None: out of time), and the solver."""
         solver = z3.SolverFor("QF_LIA")
+        if self.dl:  # the dense difference-logic solver: measured 3-5x faster (DESIGN-NOTES)
+            solver.set("arith.solver", 3)
         if z3.is_false(term):
             return z3.unsat, solver
         if deadline is not None:
@@ -1146,22 +1188,22 @@ class TimestampBmc:
         choices: list[Choice] = []
         f = self.facts
         for u in enc.robots:
-            if u.ph is not None:
-                choices.append(Choice(0, u.r.scanner, "phase", {"ph": val(u.ph)}))
+            if u.free_phase:
+                choices.append(Choice(0, u.r.scanner, "phase",
+                                      {"ph": val(u.phase) // f.phase_step}))
             for st in u.steps[:u.depth]:
                 t = val(st.t)
                 if t > self.horizon:
                     break
-                if f.jitter and st.jit is not None:
-                    if z3.is_true(m.eval(st.kind[MOVE], model_completion=True)):
-                        choices.append(Choice(t, u.r.controller, "decide-move",
-                                              {"j": val(st.jit)}))
-                    elif z3.is_true(m.eval(st.kind[BACK], model_completion=True)):
-                        choices.append(Choice(t, u.r.controller, "back-step",
-                                              {"j": val(st.jit)}))
-                if st.bsel is not None and z3.is_true(
-                        m.eval(st.kind[RECOVER], model_completion=True)):
-                    choices.append(Choice(t, u.r.controller, "recover", {"b": val(st.bsel)}))
+                for e in st.edges:
+                    if f.jitter and e.kind in (MOVE, BACK) and z3.is_true(
+                            m.eval(e.var, model_completion=True)):
+                        assert st.tc is not None
+                        j = val(st.tc) - enc.move_times(u, e)[1]
+                        choices.append(Choice(t, u.r.controller, "decide-move"
+                                              if e.kind == MOVE else "back-step", {"j": j}))
+                    if e.kind == RECOVER and z3.is_true(m.eval(e.var, model_completion=True)):
+                        choices.append(Choice(t, u.r.controller, "recover", {"b": e.choice}))
         return replay_counterexample(self.model, name, max(depths.values()), choices,
                                      self.horizon, ENGINE)
 
