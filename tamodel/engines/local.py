@@ -62,13 +62,16 @@ def blockable(f: FleetFacts, r: RobotFacts, g: int, others: frozenset[int]) -> b
 
 def successors(f: FleetFacts, r: RobotFacts, s: Local,
                others: frozenset[int] | None = None,
-               gate: tuple[bool, bool] = (True, True)) -> Iterator[tuple[int, Local, int]]:
+               gate: tuple[bool, bool] = (True, True), frozen: bool = False
+               ) -> Iterator[tuple[int, Local, int]]:
     """(kind, next state, choice) for every step the robot may take from s, whatever its
     record says (choice: the back-off index of a recover, else 0). With `others` (the
     cells other robots can ever be in), a record that can never block is not assumed;
     `gate` = (the lane may be recorded blocked, the cell behind may be recorded
-    occupied) at this step and position, from the fleet's time-aware exploration."""
-    if s.mode == FINAL:
+    occupied) at this step and position, from the fleet's time-aware exploration.
+    `frozen`: the step surely comes after the horizon asked about; nothing it does can
+    matter, so the state just stays (an idle step taking no time)."""
+    if s.mode == FINAL or frozen:
         yield IDLE, s, 0
         return
     if s.mode in (INIT, READY, WAITING):
@@ -118,6 +121,10 @@ class Layers:
     # per layer and position g: (may be recorded blocked, cell behind may be occupied);
     # a position not listed has (True, True)
     gates: list[dict[int, tuple[bool, bool]]] = field(default_factory=list)
+    cut: int | None = None  # states whose earliest decision is after this are frozen
+
+    def frozen(self, s: int, x: Local) -> bool:
+        return self.cut is not None and self.spans[min(s, len(self.spans) - 1)][x][0] > self.cut
 
     def gate(self, s: int, g: int) -> tuple[bool, bool]:
         if not self.gates:
@@ -127,7 +134,7 @@ class Layers:
     def successors(self, f: FleetFacts, r: RobotFacts, x: Local, s: int
                    ) -> Iterator[tuple[int, Local, int]]:
         """`successors` of state x at step s, as this exploration allowed them."""
-        return successors(f, r, x, self.others, self.gate(s, x.g))
+        return successors(f, r, x, self.others, self.gate(s, x.g), self.frozen(s, x))
 
 
 class Occupancy:
@@ -186,7 +193,7 @@ def _merge(iv: list[tuple[int, int]]) -> list[tuple[int, int]]:
 
 
 def explore_fleet(f: FleetFacts, depths: dict[str, int], deadline: float | None = None,
-                  rounds: int = 6) -> dict[str, Layers]:
+                  rounds: int = 6, cut: int | None = None) -> dict[str, Layers]:
     """Every robot's layers, refined by when the others can be where (time-aware).
 
     Round 0 is `explore` per robot (a record can block wherever another robot's route
@@ -197,11 +204,14 @@ def explore_fleet(f: FleetFacts, depths: dict[str, int], deadline: float | None 
     every run (by induction on the rounds), so any round is sound; the layers shrink
     monotonically and rounds stop at a fixpoint. With fixed phases and no jitter the
     spans are tight and most positions of a sparse fleet become unblockable: the solver
-    then sees almost one run per robot."""
-    layers = {r.id: explore(f, r, depths[r.id], deadline=deadline) for r in f.robots}
+    then sees almost one run per robot. With `cut`, every state whose earliest decision
+    is after it is frozen (`successors`), and a robot's layers end where all its states
+    are final or frozen (the depth that covers `cut`)."""
+    layers = {r.id: explore(f, r, depths[r.id], deadline=deadline, cut=cut)
+              for r in f.robots}
     for _ in range(rounds):
         occ = Occupancy(f, layers)
-        nxt = {r.id: explore(f, r, depths[r.id], deadline=deadline, occupancy=occ)
+        nxt = {r.id: explore(f, r, depths[r.id], deadline=deadline, occupancy=occ, cut=cut)
                for r in f.robots}
         same = all(nxt[k].states == layers[k].states and nxt[k].gates == layers[k].gates
                    for k in layers)
@@ -224,12 +234,16 @@ def depth_to_cover(f: FleetFacts, r: RobotFacts, layers: dict[str, Layers], hori
 
 def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
             deadline: float | None = None, occupancy: Occupancy | None = None,
-            horizon: int | None = None) -> Layers:
+            horizon: int | None = None, cut: int | None = None) -> Layers:
     """Layers 0..depth; with `graph`, also whether the whole control graph is acyclic and
     its longest path (a DFS over every state: seconds on the thesis route trees). With
     `occupancy`, a record can block (the cell behind be occupied) at a step only when
     another robot can be perceived there during that step's scan window. With `horizon`,
-    exploring stops at the first layer whose every state is final or past it."""
+    exploring stops at the first layer whose every state is final or past it. With `cut`,
+    likewise, and a state past it is frozen (it stays, DESIGN-NOTES "Time-bounded
+    rounds")."""
+    if cut is not None:
+        horizon = cut if horizon is None else min(horizon, cut)
     s0 = Local(INIT, r.start_g, r.start_g, r.head0)
     others = others_cells(f, r)
     layers: list[set[Local]] = [{s0}]
@@ -255,7 +269,7 @@ def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
         if len(layers) > depth or (horizon is not None and all(
                 x.mode == FINAL or lo > horizon for x, (lo, _h, _s) in spans[-1].items())):
             break
-        span = _span_step(f, r, spans[-1], others, gate)
+        span = _span_step(f, r, spans[-1], others, gate, cut)
         layers.append(set(span))
         spans.append(span)
     acyclic, longest = _longest(f, r, s0, others, deadline) if graph else (True, -1)
@@ -264,7 +278,7 @@ def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
         times.append((min(v[0] for v in sp.values()), max(v[1] for v in sp.values()))
                      if sp else times[-1])
     return Layers(layers, acyclic, longest, others, times, spans,
-                  gates if occupancy is not None else [])
+                  gates if occupancy is not None else [], cut)
 
 
 def _span0(f: FleetFacts, r: RobotFacts, layer: set[Local]
@@ -276,8 +290,8 @@ def _span0(f: FleetFacts, r: RobotFacts, layer: set[Local]
 
 
 def _span_step(f: FleetFacts, r: RobotFacts, span: dict[Local, tuple[int, int, int]],
-               others: frozenset[int], gate: dict[int, tuple[bool, bool]]
-               ) -> dict[Local, tuple[int, int, int]]:
+               others: frozenset[int], gate: dict[int, tuple[bool, bool]],
+               cut: int | None = None) -> dict[Local, tuple[int, int, int]]:
     """Earliest and latest time of the next decision step, per state of the next layer,
     and the earliest time the robot can have arrived at that state's cell (it stands
     there since).
@@ -292,7 +306,8 @@ def _span_step(f: FleetFacts, r: RobotFacts, span: dict[Local, tuple[int, int, i
     rate, jit = f.rate, f.jitter
     nxt: dict[Local, tuple[int, int, int]] = {}
     for s, (lo, hi, since) in span.items():
-        for kind, t, _b in successors(f, r, s, others, gate.get(s.g, (True, True))):
+        frozen = cut is not None and lo > cut
+        for kind, t, _b in successors(f, r, s, others, gate.get(s.g, (True, True)), frozen):
             if kind == MOVE:
                 turn = r.turn[rotation(s.head, f.rdir[s.g])]
                 cross = r.cross[f.rdir[s.g] % 2]

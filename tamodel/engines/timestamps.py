@@ -38,8 +38,9 @@ DONE or STUCK (proved, not bounded).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import z3
 
@@ -140,14 +141,30 @@ class Step:
     straight: z3.BoolRef | None = None  # a forward move without (heading set after cs)
     sa: z3.ArithRef | None = None  # standing at g since
     sb: z3.ArithRef | None = None  # standing at g until (crossing start, next step, forever)
+    _by_g: dict[int, z3.BoolRef] | None = None
+    _moves: dict[tuple[int, int], list[z3.BoolRef]] | None = None
 
     def where(self, test: Callable[[Local], bool]) -> z3.BoolRef:
         """The selected state passes `test` (a disjunction of selectors)."""
         return fast_or(*[v for x, v in self.sel.items() if test(x)])
 
+    def moves(self) -> dict[tuple[int, int], list[z3.BoolRef]]:
+        """The move and back-step edges by (from, to) route position."""
+        if self._moves is None:
+            self._moves = {}
+            for e in self.edges:
+                if e.kind in (MOVE, BACK):
+                    self._moves.setdefault((e.src.g, e.dst.g), []).append(e.var)
+        return self._moves
+
     def at(self, gs: set[int]) -> z3.BoolRef:
         """The selected state is at one of the route positions `gs`."""
-        return fast_or(*[v for x, v in self.sel.items() if x.g in gs])
+        if self._by_g is None:
+            by: dict[int, list[z3.BoolRef]] = {}
+            for x, v in self.sel.items():
+                by.setdefault(x.g, []).append(v)
+            self._by_g = {g: fast_or(*vs) for g, vs in by.items()}
+        return fast_or(*[self._by_g[g] for g in gs if g in self._by_g])
 
 
 class RobotUnrolling:
@@ -562,21 +579,27 @@ class Encoding:
         seen: dict[int, z3.BoolRef] = {}
         if recorded:
             sig_lo, sig_hi = self._sigma_bounds(u, s)
-            own_cells = [(ind, c, at) for ind, q in self._perceived(
-                u, sigma, sig_lo, sig_hi, s, lambda q: True)
-                for c, at in u.cells(q, f).items()]
-            own_heads = [(ind, h, at) for ind, q in self._perceived(
-                u, sigma, sig_lo, sig_hi, s, lambda q: True, head=True)
-                for h, at in u.heads(q).items()]
+            # the robot's own perceived cell and heading at sigma, one Boolean each
+            by_cell: dict[int, list[z3.BoolRef]] = {}
+            for ind, q in self._perceived(u, sigma, sig_lo, sig_hi, s, lambda q: True):
+                for c, at in u.cells(q, f).items():
+                    by_cell.setdefault(c, []).append(fast_and(ind, at))
+            by_head: dict[int, list[z3.BoolRef]] = {}
+            for ind, q in self._perceived(u, sigma, sig_lo, sig_hi, s, lambda q: True,
+                                          head=True):
+                for h, at in u.heads(q).items():
+                    by_head.setdefault(h, []).append(fast_and(ind, at))
+            own = [(c % f.width, c // f.width, self.define("own", fast_or(*ts)))
+                   for c, ts in by_cell.items()]
+            heads = [(h, self.define("head", fast_or(*ts))) for h, ts in by_head.items()]
             for c, rec in recorded.items():
                 cx, cy = c % f.width, c // f.width
                 terms = []
-                for hi_, h, hat in own_heads:
+                for h, hv in heads:
                     vis = self._vis[h]
-                    cells = [fast_and(ci, cat) for ci, oc, cat in own_cells
-                             if (cx - oc % f.width, cy - oc // f.width) in vis]
+                    cells = [ov for ox, oy, ov in own if (cx - ox, cy - oy) in vis]
                     if cells:
-                        terms.append(fast_and(hi_, hat, fast_or(*cells)))
+                        terms.append(fast_and(hv, fast_or(*cells)))
                 seen[c] = self.define("seen", fast_and(rec, fast_or(*terms)))
 
         def any_seen(cells: Iterable[int]) -> z3.BoolRef:
@@ -752,6 +775,10 @@ class Encoding:
         moves_b = [self._moves(b, s) for s in range(b.depth)]
         stand_a = [{x.g for x in a.domain(s)} for s in range(a.depth + 1)]
         stand_b = [{x.g for x in b.domain(s)} for s in range(b.depth + 1)]
+        # by cell, so each move is paired only with what is within reach of it
+        moves_by_b = [_by_cell(ms, lambda m: xy(m[0])) for ms in moves_b]
+        stand_by = {a.r.id: [_by_cell(gs, xy) for gs in stand_a],
+                    b.r.id: [_by_cell(gs, xy) for gs in stand_b]}
         # standing at the start, too close
         (ax, ay), (bx, by) = xy(a.r.start_g), xy(b.r.start_g)
         if still_collides((bx - ax, by - ay), d2):
@@ -763,9 +790,7 @@ class Encoding:
         def crossing(u: RobotUnrolling, s: int, g: int, g2: int) -> z3.BoolRef:
             got = memo.get((u.r.id, s, g, g2))  # one term per move, shared by its pairs
             if got is None:
-                got = memo[u.r.id, s, g, g2] = fast_or(*[
-                    e.var for e in u.steps[s].edges
-                    if e.kind in (MOVE, BACK) and e.src.g == g and e.dst.g == g2])
+                got = memo[u.r.id, s, g, g2] = fast_or(*u.steps[s].moves().get((g, g2), []))
             return got
 
         # both crossing
@@ -782,14 +807,12 @@ class Encoding:
                     pa, pa2 = xy(ga), xy(ga2)
                     uvec = (pa2[0] - pa[0], pa2[1] - pa[1])
                     base_a = self._base(a, ga, ga2)
-                    for gb, gb2 in moves_b[sb]:
+                    for gb, gb2 in _around(moves_by_b[sb], pa, r1):
+                        pb, pb2 = xy(gb), xy(gb2)
+                        e = (pb[0] - pa[0], pb[1] - pa[1])
                         if not self._meet(a, sa, (ga, ga2), b, sb, (gb, gb2)):
                             continue
                         self.tick()
-                        pb, pb2 = xy(gb), xy(gb2)
-                        e = (pb[0] - pa[0], pb[1] - pa[1])
-                        if abs(e[0]) > r1 or abs(e[1]) > r1:
-                            continue
                         vvec = (pb2[0] - pb[0], pb2[1] - pb[1])
                         base_b = self._base(b, gb, gb2)
                         key: tuple[object, ...] = ("cross", uvec, base_a, vvec, base_b, e, d2)
@@ -816,7 +839,13 @@ class Encoding:
                     continue
                 stu = u.steps[su]
                 assert stu.cs is not None and stu.arr is not None
+                lo_u = min(w[0] for w in self._windows(u, su).values())
+                hi_u = max(w[1] for w in self._windows(u, su).values())
                 for sv in range(v.depth + 1):
+                    # no standing segment of this step meets any crossing window of su
+                    if not any(lo_u <= max(w[1], w[3]) and hi_u >= min(w[0], w[2])
+                               for w in self._stands(v, sv).values()):
+                        continue
                     stv = v.steps[sv]
                     segments = []
                     assert stv.sa is not None
@@ -830,14 +859,12 @@ class Encoding:
                         pu, pu2 = xy(gu), xy(gu2)
                         uvec = (pu2[0] - pu[0], pu2[1] - pu[1])
                         base_u = self._base(u, gu, gu2)
-                        for gv in stand_v[sv]:
+                        for gv in _around(stand_by[v.r.id][sv], pu, r2):
+                            pv = xy(gv)
+                            e = (pv[0] - pu[0], pv[1] - pu[1])
                             if not self._passes(u, su, (gu, gu2), v, sv, gv):
                                 continue
                             self.tick()
-                            pv = xy(gv)
-                            e = (pv[0] - pu[0], pv[1] - pu[1])
-                            if abs(e[0]) > r2 or abs(e[1]) > r2:
-                                continue
                             skey: tuple[object, ...] = ("still", uvec, base_u, e, d2)
                             wins = []
                             for cu in self.cells.ranges(skey, 0, base_u):
@@ -858,13 +885,22 @@ class Encoding:
                         ends = (hi_t, stu.arr, z3.IntVal(h))
                         when = fast_and(*[a <= b for a in (lo_t, stu.cs) for b in ends],
                                         self.covered_by(stu.t, commit))
+                        starts: dict[int, z3.BoolRef] = {}  # one atom per window end
+                        stops: dict[int, z3.BoolRef] = {}
+
+                        def meets(wlo: int, whi: int) -> z3.BoolRef:
+                            if whi not in starts:
+                                starts[whi] = lo_t - stu.cs <= whi
+                            if wlo not in stops:
+                                stops[wlo] = fast_and(*[b - stu.cs >= wlo for b in ends])
+                            return fast_and(starts[whi], stops[wlo])
+
                         alts = []
                         for gu, gu2, gv, skey, base_u, uvec, e, wins in cands:
                             guard = fast_and(crossing(u, su, gu, gu2),
                                              stv.at({gv}))
                             alts.append(fast_and(guard, fast_or(*[
-                                fast_and(self._in_cell(stu, base_u, cu), lo_t - stu.cs <= whi,
-                                         *[b - stu.cs >= wlo for b in ends])
+                                fast_and(self._in_cell(stu, base_u, cu), meets(wlo, whi))
                                 for cu, (wlo, whi) in wins if whi >= 0])))
                             self.hits.append(Hit(skey, fast_and(guard, when), uvec, None, e, d2,
                                                  (stu, base_u), None, None, (c0, c1)))
@@ -891,6 +927,30 @@ class Encoding:
                 return []
             out.append((hit, durations))
         return out
+
+
+T = TypeVar("T")
+
+
+def _by_cell(items: Iterable[T], cell: Callable[[T], tuple[int, int]]
+             ) -> dict[tuple[int, int], list[T]]:
+    out: dict[tuple[int, int], list[T]] = {}
+    for it in items:
+        out.setdefault(cell(it), []).append(it)
+    return out
+
+
+def _around(index: dict[tuple[int, int], list[T]], p: tuple[int, int], r: int
+            ) -> Iterator[T]:
+    """The items of `index` in cells at most r from p (per axis)."""
+    if len(index) < (2 * r + 1) ** 2:
+        for (x, y), items in index.items():
+            if abs(x - p[0]) <= r and abs(y - p[1]) <= r:
+                yield from items
+        return
+    for dx in range(-r, r + 1):
+        for dy in range(-r, r + 1):
+            yield from index.get((p[0] + dx, p[1] + dy), ())
 
 
 @dataclass
@@ -978,8 +1038,11 @@ class TimestampBmc:
             rounds += 1
             tb = time.monotonic()
             try:
+                # states past the horizon frozen: a robot whose every state is final or
+                # past it within its depth needs no deeper unrolling
                 layers = explore_fleet(f, {r.id: depths[r.id] + 1 for r in f.robots},
-                                       deadline)
+                                       deadline, cut=self.horizon)
+                depths = {k: min(v, len(layers[k].states) - 1) for k, v in depths.items()}
                 enc = Encoding(self.model, f, layers, depths, self.horizon, deadline,
                                self.cells)
                 queries = self._queries(enc, open_props)
