@@ -3,9 +3,14 @@
 There are no global interleaving steps. Robot i is unrolled along its decision steps
 s = 0, 1, ... (decide-done, a forward move, a wait, a recover, a back step, a replan,
 stuck), each with an integer time t[i][s]; the solver orders the steps of different
-robots (Niebert et al. 2002; Alglave, Kroening, Tautschnig 2013). Robot i's scans are
-at phase_i + m * rate with one phase variable (not a case split); a move's turn and
-crossing take their table times, the crossing plus a jitter variable. A decision reads
+robots (Niebert et al. 2002; Alglave, Kroening, Tautschnig 2013). The controller state
+of a step is *selected*: one Boolean per state of the robot's control graph at that
+step and one per outgoing edge (tamodel.engines.local); only times are integers, and
+every arithmetic atom is a difference of two times where the jitter allows, so Z3's
+difference-logic solver decides it (DESIGN-NOTES "Selected states and difference
+logic"). Robot i's scans are at phase_i + m * rate with one phase variable (not a case
+split); a move's turn and crossing take their table times, the crossing +- jitter. A
+decision reads
 the record of the latest scan at or before it (the scan index m is a variable with
 phase + m*rate <= t < phase + (m+1)*rate), and the record of robot j is j's perceived
 cell at the scan time: the cell after j's last step whose half event is at or before
