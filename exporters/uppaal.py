@@ -42,7 +42,7 @@ location without an invariant, no urgent edge enabled).
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from xml.sax.saxutils import escape, quoteattr
 
 from exporters.c_syntax import CSyntax
@@ -64,7 +64,7 @@ from tamodel.model.expr import (
     Var,
     Window,
     neg,
-    substitute,
+    substituter,
 )
 from tamodel.model.intervals import Interval, IntervalWalker
 from tamodel.model.model import BadState, Deadline, Model, NoCollision, NoCycle, Property
@@ -86,7 +86,37 @@ break enum sum
 """.split())
 
 
-Facts = dict[Expr, Interval]
+Facts = dict[int, Interval]  # by _Canon number: structurally equal nodes share one
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}  # an expression class's field names, in order
+
+
+class _Canon:
+    """A number per structurally distinct expression (hash-consing, one per export).
+
+    The facts are looked up for every node a printer reads, by structure (the guard's
+    `x >= -2` and the read's `x + 2` are different objects); hashing an expression tree
+    hashes its whole subtree, every time, and was a third of an export. Numbered here
+    bottom-up, by node identity, a node costs one small tuple once.
+    """
+
+    def __init__(self) -> None:
+        self.by_id: dict[int, tuple[Expr, int]] = {}
+        self.by_shape: dict[tuple[object, ...], int] = {}
+
+    def of(self, e: Expr) -> int:
+        hit = self.by_id.get(id(e))
+        if hit is not None and hit[0] is e:
+            return hit[1]
+        names = _FIELDS.get(type(e))
+        if names is None:
+            names = _FIELDS[type(e)] = tuple(f.name for f in fields(e))  # type: ignore[arg-type]
+        shape = (type(e), *(self.of(x) if isinstance(x, Expr) else x
+                            for x in (getattr(e, f) for f in names)))
+        n = self.by_shape.setdefault(shape, len(self.by_shape))
+        self.by_id[id(e)] = (e, n)  # keeps e alive, so its id is never reused
+        return n
 
 
 class _Ranges(IntervalWalker):
@@ -98,21 +128,30 @@ class _Ranges(IntervalWalker):
 
     def __init__(self, vars_: dict[str, Interval], tables: dict[str, ConstTable],
                  table_ranges: dict[str, Interval], params: dict[str, Interval],
-                 sels: dict[str, Interval], facts: Facts) -> None:
+                 sels: dict[str, Interval], facts: Facts, canon: _Canon) -> None:
         self.vars = vars_
         self.tables = tables
         self.params = params
         self.sels = sels
         self.facts = facts
+        self.canon = canon
         # value ranges computed once per export (min/max of a million values on every
         # read was most of an export's time)
         self.table_ranges = table_ranges
+        # results by node identity: one walker serves one set of facts, and the printer
+        # asks for the range of the same index (and of its sub-expressions) many times
+        self.memo: dict[int, tuple[Expr, Interval | None]] = {}
 
     def walk(self, e: Expr) -> Interval | None:
+        hit = self.memo.get(id(e))
+        if hit is not None and hit[0] is e:
+            return hit[1]
         out = super().walk(e)
-        fact = self.facts.get(e)
-        if fact is not None:
-            out = fact if out is None else out.meet(fact)
+        if self.facts:
+            fact = self.facts.get(self.canon.of(e))
+            if fact is not None:
+                out = fact if out is None else out.meet(fact)
+        self.memo[id(e)] = (e, out)  # keeps e alive, so its id is never reused
         return out
 
     def var(self, e: Var) -> Interval | None:
@@ -156,11 +195,21 @@ def _facts(cond: Expr, ranges: _Ranges) -> Facts:
             lo, hi = {"<=": (-big, v), "<": (-big, v - 1), ">=": (v, big), ">": (v + 1, big),
                       "==": (v, v)}[op]
             new = Interval(lo, hi)
-            out[x] = out[x].meet(new) if x in out else new
+            key = ranges.canon.of(x)
+            out[key] = out[key].meet(new) if key in out else new
     return out
 
 
 _FLIP = {"<=": ">=", "<": ">", ">=": "<=", ">": "<", "==": "=="}
+
+
+class _PrintContext:
+    """A printer's memos for one set of facts (see UppaalPrinter.__init__)."""
+
+    def __init__(self, ranges: _Ranges) -> None:
+        self.ranges = ranges
+        self.text: dict[int, tuple[Expr, str, int, int]] = {}
+        self.facts: dict[int, tuple[Expr, Facts]] = {}
 
 
 class UppaalPrinter(CSyntax):
@@ -170,7 +219,8 @@ class UppaalPrinter(CSyntax):
                  table_ranges: dict[str, Interval], sizes: dict[str, int],
                  rewrites: dict[str, Rewrite],
                  params: dict[str, Interval] | None = None,
-                 sels: dict[str, Interval] | None = None) -> None:
+                 sels: dict[str, Interval] | None = None,
+                 canon: _Canon | None = None) -> None:
         self.vars = vars_
         self.tables = tables
         self.table_ranges = table_ranges
@@ -179,25 +229,66 @@ class UppaalPrinter(CSyntax):
         self.params = params or {}
         self.sels = sels or {}
         self.facts: Facts = {}
+        self.canon = canon or _Canon()
         self.protected = 0
         self.proved = 0
+        # What one set of facts decides, by node identity: the range walker, each node's
+        # text (with the read counts it added) and each condition's facts. A printed
+        # subtree is a function of the node and the facts alone, and the properties
+        # share subtrees widely (no_livelock's `&&` chains over every process), so each is
+        # printed once per set of facts instead of once per occurrence.
+        self._context = _PrintContext(self._new_ranges())
+
+    def _new_ranges(self) -> _Ranges:
+        return _Ranges(self.vars, self.tables, self.table_ranges, self.params, self.sels,
+                       self.facts, self.canon)
 
     def ranges(self) -> _Ranges:
-        return _Ranges(self.vars, self.tables, self.table_ranges, self.params, self.sels,
-                       self.facts)
+        return self._context.ranges
+
+    def walk(self, e: Expr) -> str:
+        memo = self._context.text
+        hit = memo.get(id(e))
+        if hit is not None and hit[0] is e:
+            self.proved += hit[2]
+            self.protected += hit[3]
+            return hit[1]
+        proved, protected = self.proved, self.protected
+        out = super().walk(e)
+        memo[id(e)] = (e, out, self.proved - proved, self.protected - protected)
+        return out
+
+    def facts_of(self, cond: Expr) -> Facts:
+        """_facts(cond) under the current facts; a `&&` chain from its two sides (the
+        same dict: conjuncts in order, each fact the meet of all on its node)."""
+        memo = self._context.facts
+        hit = memo.get(id(cond))
+        if hit is not None and hit[0] is cond:
+            return hit[1]
+        if isinstance(cond, BinOp) and cond.op == "&&":
+            out = dict(self.facts_of(cond.a))
+            for k, v in self.facts_of(cond.b).items():
+                out[k] = out[k].meet(v) if k in out else v
+        else:
+            out = _facts(cond, self.ranges())
+        memo[id(cond)] = (cond, out)
+        return out
 
     def under(self, cond: Expr, e: Expr) -> str:
         """Print e where cond is known to hold."""
-        saved = self.facts
-        extra = _facts(cond, self.ranges())
+        extra = self.facts_of(cond)
+        if not extra:
+            return self.walk(e)
+        saved, saved_context = self.facts, self._context
         merged = dict(saved)
         for k, v in extra.items():
             merged[k] = merged[k].meet(v) if k in merged else v
         self.facts = merged
+        self._context = _PrintContext(self._new_ranges())
         try:
             return self.walk(e)
         finally:
-            self.facts = saved
+            self.facts, self._context = saved, saved_context
 
     def proves(self, index: Expr, size: int) -> bool:
         r = self.ranges().walk(index)
@@ -310,11 +401,12 @@ class _Context:
         self.table_ranges = {name: Interval(*t.value_range()) for name, t in self.tables.items()}
         self.protected = 0
         self.proved = 0
+        self.canon = _Canon()  # shared by every printer of the export
 
     def printer(self, params: dict[str, Interval] | None = None,
                 sels: dict[str, Interval] | None = None) -> UppaalPrinter:
         return UppaalPrinter(self.vars, self.tables, self.table_ranges, self.sizes,
-                             self.rewrites, params, sels)
+                             self.rewrites, params, sels, self.canon)
 
     def done(self, p: UppaalPrinter) -> None:
         self.protected += p.protected
@@ -502,7 +594,7 @@ def _quiescent(net: Network) -> Expr:
     guards read no clock, so nothing becomes enabled by waiting)."""
     out: list[Expr] = []
     for p in net.processes:
-        args = dict(p.args)
+        sub = substituter(dict(p.args))  # a guard's subtrees shared by several edges: once
         options: list[Expr] = []
         for loc in p.template.locations:
             if loc.invariant != TRUE:
@@ -510,7 +602,7 @@ def _quiescent(net: Network) -> Expr:
             edges = [e for e in p.template.edges if e.src == loc.name]
             if any(not e.urgent for e in edges):
                 continue  # a timed edge here could still fire
-            blocked = [neg(substitute(e.guard, args)) for e in edges]
+            blocked = [neg(sub(e.guard)) for e in edges]
             options.append(And(InLoc(p.name, loc.name), *blocked))
         out.append(Or(*options))
     return And(*out)

@@ -109,24 +109,31 @@ _SINGLE = set("-+*/%<>!?:()[],.=")
 
 def tokens(text: str) -> list[str]:
     out: list[str] = _TOKENS.findall(text)
-    for t in out:
-        if len(t) == 1 and not t.isalnum() and t != "_" and t not in _SINGLE:
-            raise CheckError(f"cannot read {t!r}")
+    bad = {t for t in set(out) if len(t) == 1 and not t.isalnum() and t != "_"
+           and t not in _SINGLE}  # each distinct token tested once
+    if bad:
+        first = next(t for t in out if t in bad)
+        raise CheckError(f"cannot read {first!r}")
     return out
 
 
 class Parser:
-    """A precedence-climbing parser for the C-like expressions UPPAAL reads."""
+    """A precedence-climbing parser for the C-like expressions UPPAAL reads.
+
+    The token list ends in a `None` sentinel, so reading the next token is one index
+    (the queries of a 20-robot export are a million tokens; a bounds test and a method
+    call per look-ahead were half of the format check).
+    """
 
     def __init__(self, text: str) -> None:
-        self.toks = tokens(text)
+        self.toks: list[str | None] = [*tokens(text), None]
         self.k = 0
 
     def peek(self) -> str | None:
-        return self.toks[self.k] if self.k < len(self.toks) else None
+        return self.toks[self.k]
 
     def take(self, want: str | None = None) -> str:
-        t = self.peek()
+        t = self.toks[self.k]
         if t is None or (want is not None and t != want):
             raise CheckError(f"expected {want or 'more'}, found {t!r}")
         self.k += 1
@@ -139,47 +146,50 @@ class Parser:
     def expr(self, level: int = 0) -> Node:
         """Precedence climbing: operators binding at least as tight as `level`."""
         left = self.unary()
+        toks = self.toks
         while True:
-            t = self.peek()
+            t = toks[self.k]
             if t == "?" and level <= 2:  # the conditional binds weaker than ||
-                self.take()
+                self.k += 1
                 then = self.expr(0)
                 self.take(":")
                 left = ("ite", left, then, self.expr(2))
                 continue
-            prec = _BINARY.get(t or "")
+            prec = _BINARY.get(t) if t is not None else None
             if prec is None or prec < level:
                 return left
-            self.take()
+            self.k += 1
             left = ("bin", t, left, self.expr(prec + 1))
 
     def unary(self) -> Node:
-        t = self.peek()
-        if t in ("!", "-"):
-            self.take()
+        t = self.toks[self.k]
+        if t == "!" or t == "-":
+            self.k += 1
             return ("un", t, self.unary())
         if t == "(":
-            self.take()
+            self.k += 1
             e = self.expr(0)
             self.take(")")
             return self.postfix(e)
         if t is not None and t.isdigit():
-            self.take()
+            self.k += 1
             return ("num", int(t))
         if t is not None and (t[0].isalpha() or t[0] == "_"):
-            self.take()
+            self.k += 1
             return self.postfix(("id", t))
         raise CheckError(f"expected an expression, found {t!r}")
 
     def postfix(self, e: Node) -> Node:
+        toks = self.toks
         while True:
-            if self.peek() == "[":
-                self.take()
+            t = toks[self.k]
+            if t == "[":
+                self.k += 1
                 idx = self.expr(0)
                 self.take("]")
                 e = ("index", e, idx)
-            elif self.peek() == "." and e[0] == "id":
-                self.take()
+            elif t == "." and e[0] == "id":
+                self.k += 1
                 e = ("dot", e[1], self.take())
             else:
                 return e
@@ -278,7 +288,7 @@ def parse_declarations(text: str, problems: list[str]) -> dict[str, Decl]:
                     if not (text_vals.startswith("{") and text_vals.endswith("}")):
                         problems.append(f"{name}: array initializer is not {{...}}")
                         continue
-                    values = tuple(int(x) for x in text_vals[1:-1].split(",") if x.strip())
+                    values = tuple(map(int, filter(str.strip, text_vals[1:-1].split(","))))
                 else:
                     values = (int(text_vals),)
             n = int(size) if size is not None else None
@@ -333,7 +343,7 @@ class Scope:
         """Check names and reads in e; return its interval (None: a clock or unknown)."""
         facts = facts or {}
         out = self._check(e, facts)
-        if e in facts and out is not None:
+        if out is not None and facts and e in facts:  # (hashing e walks its whole tree)
             f = facts[e]
             out = (max(out[0], f[0]), min(out[1], f[1]))
         if out is not None and (out[0] < INT_MIN or out[1] > INT_MAX):
