@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import itertools
 import random
-import time
 from fractions import Fraction
-from math import lcm
 
 import numpy as np
 import pytest
@@ -40,46 +38,49 @@ TIMES = (170, 240, 255, 361, 1, 2)
 
 
 # -- independent brute force --------------------------------------------------------------
-def min_quadratic(r0: tuple[Fraction, Fraction], w: tuple[Fraction, Fraction],
-                  lo: int, hi: int) -> Fraction:
-    """Exact min over real tau in [lo, hi] of |r0 + w*tau|^2 (convex in tau).
+def min_quadratic(r: tuple[int, int], w: tuple[int, int], lo: int, hi: int) -> tuple[int, int]:
+    """Exact min over real tau in [lo, hi] of |r + w*tau|^2 (convex in tau), as (num, den).
 
-    The nearest point is the vertex -r0.w/|w|^2 clamped to [lo, hi]; the rationals are
-    put over one denominator so that the work is integer and the result exact.
+    The nearest point is the vertex -r.w/|w|^2 clamped to [lo, hi]. The callers scale
+    positions to integers first, so the work is integer and exact with no rational
+    arithmetic (Fraction objects were four fifths of this file's time).
     """
-    den = lcm(r0[0].denominator, r0[1].denominator, w[0].denominator, w[1].denominator)
-    rx, ry = r0[0].numerator * (den // r0[0].denominator), r0[1].numerator * (
-        den // r0[1].denominator)
-    wx, wy = w[0].numerator * (den // w[0].denominator), w[1].numerator * (
-        den // w[1].denominator)
+    rx, ry = r
+    wx, wy = w
     ww = wx * wx + wy * wy
     num = -(rx * wx + ry * wy)  # vertex = num / ww
     if ww == 0 or num <= lo * ww:
         px, py = rx + wx * lo, ry + wy * lo
-        return Fraction(px * px + py * py, den * den)
+        return px * px + py * py, 1
     if num >= hi * ww:
         px, py = rx + wx * hi, ry + wy * hi
-        return Fraction(px * px + py * py, den * den)
+        return px * px + py * py, 1
     px, py = rx * ww + wx * num, ry * ww + wy * num
-    return Fraction(px * px + py * py, den * den * ww * ww)
+    return px * px + py * py, ww * ww
 
 
-def still_min(u: tuple[int, int], t: int, e: tuple[int, int], c: int, d: int) -> Fraction:
-    """min over tau in [c, d] of |u*tau/t - e|^2."""
-    r0 = (Fraction(-e[0]), Fraction(-e[1]))
-    w = (Fraction(u[0], t), Fraction(u[1], t))
-    return min_quadratic(r0, w, c, d)
+def _below(m: tuple[int, int], scale: int, d2: Fraction) -> bool:
+    """m[0] / (m[1] * scale^2) < d2, exactly."""
+    return m[0] * d2.denominator < d2.numerator * m[1] * scale * scale
 
 
-def crossing_min(u: tuple[int, int], ta: int, v: tuple[int, int], tb: int,
-                 e: tuple[int, int], delta: int) -> Fraction:
-    """min over the overlap of |a(tau) - b(tau - delta)|^2, a(s) = u s/ta, b(s) = e + v s/tb."""
+def still_below(u: tuple[int, int], t: int, e: tuple[int, int], c: int, d: int,
+                d2: Fraction) -> bool:
+    """min over tau in [c, d] of |u*tau/t - e|^2 < d2 (positions scaled by t)."""
+    return _below(min_quadratic((-e[0] * t, -e[1] * t), u, c, d), t, d2)
+
+
+def crossing_below(u: tuple[int, int], ta: int, v: tuple[int, int], tb: int,
+                   e: tuple[int, int], delta: int, d2: Fraction) -> bool:
+    """min over the overlap of |a(tau) - b(tau - delta)|^2 < d2, a(s) = u s/ta,
+    b(s) = e + v s/tb."""
     lo, hi = max(0, delta), min(ta, tb + delta)
     assert lo <= hi
-    # a - b = u tau/ta - e - v (tau - delta)/tb = r0 + w tau
-    r0 = (Fraction(v[0] * delta, tb) - e[0], Fraction(v[1] * delta, tb) - e[1])
-    w = (Fraction(u[0], ta) - Fraction(v[0], tb), Fraction(u[1], ta) - Fraction(v[1], tb))
-    return min_quadratic(r0, w, lo, hi)
+    # a - b = u tau/ta - e - v (tau - delta)/tb = r0 + w tau; times D = ta tb, integer
+    big = ta * tb
+    r = (v[0] * delta * ta - e[0] * big, v[1] * delta * ta - e[1] * big)
+    w = (u[0] * tb - v[0] * ta, u[1] * tb - v[1] * ta)
+    return _below(min_quadratic(r, w, lo, hi), big, d2)
 
 
 def window_hits(win: tuple[int, int] | None, c: int, d: int) -> bool:
@@ -122,7 +123,7 @@ def test_still_window_against_exact_minimum_and_sampling() -> None:
     for u, e, t, d2 in itertools.product(DIRECTIONS, OFFSETS, TIMES, D2S):
         win = still_window(u, t, e, d2)
         # None exactly when nothing in [0, t] collides
-        assert (win is None) == (still_min(u, t, e, 0, t) >= d2), (u, e, t, d2)
+        assert (win is None) == (not still_below(u, t, e, 0, t, d2)), (u, e, t, d2)
         if win is not None:
             seen_windows += 1
             assert 0 <= win[0] <= win[1] + 1 and win[1] <= t
@@ -134,7 +135,7 @@ def test_still_window_against_exact_minimum_and_sampling() -> None:
         # delay windows [c, d] near the boundaries and at random
         pts = range(t + 1) if t <= 2 else _still_candidates(t, win, u, e, d2, rng)
         for c, d in itertools.combinations_with_replacement(pts, 2):
-            assert window_hits(win, c, d) == (still_min(u, t, e, c, d) < d2), (u, e, t, d2, c, d)
+            assert window_hits(win, c, d) == still_below(u, t, e, c, d, d2), (u, e, t, d2, c, d)
         # dense exact sampling tau = k t / 2000: a colliding sample must be reported
         k = np.arange(2001, dtype=np.int64)
         dist2 = (u[0] * k - 2000 * e[0]) ** 2 + (u[1] * k - 2000 * e[1]) ** 2
@@ -170,7 +171,7 @@ def check_crossing(u: tuple[int, int], ta: int, v: tuple[int, int], tb: int,
     well_formed(got, ta, tb)
     hit = members(got)
     for delta in range(-tb, ta + 1):
-        assert (delta in hit) == (crossing_min(u, ta, v, tb, e, delta) < d2), (
+        assert (delta in hit) == crossing_below(u, ta, v, tb, e, delta, d2), (
             u, ta, v, tb, e, d2, delta)
     return len(got)
 
@@ -202,26 +203,41 @@ def test_crossing_deltas_large_times_against_exact_minimum() -> None:
 def test_crossing_deltas_never_miss_a_sampled_collision() -> None:
     """Dense float sampling of both motions, 401 clocks over each Delta's overlap; it can
     only under-detect (kept off the boundary by a small margin), so a colliding sample
-    must be a reported Delta."""
+    must be a reported Delta.
+
+    Along one Delta's overlap the squared distance is convex in the clock, so the
+    nearest of the 401 samples is one of the (at most four) around the real minimizer:
+    those are the samples evaluated, with the same float formula as a full scan (which
+    computed every sample of 4,800 geometries and was this file's slowest test).
+    """
     most = 0
+    n = 400
     for ta, tb, d2 in ((240, 240, D2), (170, 361, Fraction(3, 2)), (255, 361, D2)):
         deltas = np.arange(-tb, ta + 1)
         lo = np.maximum(0, deltas)
         hi = np.minimum(ta, tb + deltas)
-        s = np.linspace(0.0, 1.0, 401)
-        tau = lo[:, None] + (hi - lo)[:, None] * s[None, :]  # a's clock
-        sig = tau - deltas[:, None]  # b's clock
+        s = np.linspace(0.0, 1.0, n + 1)
+        span = (hi - lo).astype(float)
         limit = float(d2) - 1e-9
         for u, v in itertools.product(DIRECTIONS, repeat=2):
-            # relative position a - b before the offset e is subtracted
-            bx = u[0] * tau / ta - v[0] * sig / tb
-            by = u[1] * tau / ta - v[1] * sig / tb
+            # a - b = p + q tau (tau a's clock), p = v Delta / tb, q = u/ta - v/tb
+            qx, qy = u[0] / ta - v[0] / tb, u[1] / ta - v[1] / tb
+            qq = qx * qx + qy * qy
             for e in OFFSETS:
                 got = crossing_deltas(u, ta, v, tb, e, d2)
                 well_formed(got, ta, tb)
                 most = max(most, len(got))
-                dx, dy = bx - e[0], by - e[1]
-                sampled = np.any(dx * dx + dy * dy < limit, axis=1)
+                px, py = v[0] * deltas / tb - e[0], v[1] * deltas / tb - e[1]
+                best = -(px * qx + py * qy) / qq if qq else lo.astype(float)
+                k = np.divide((best - lo) * n, span, out=np.zeros_like(span), where=span > 0)
+                k = np.clip(np.floor(k), 0, n).astype(np.int64)
+                sampled = np.zeros(len(deltas), dtype=bool)
+                for j in (-1, 0, 1, 2):
+                    tau = lo + span * s[np.clip(k + j, 0, n)]  # a's clock at that sample
+                    sig = tau - deltas  # b's clock
+                    dx = u[0] * tau / ta - v[0] * sig / tb - e[0]
+                    dy = u[1] * tau / ta - v[1] * sig / tb - e[1]
+                    sampled |= dx * dx + dy * dy < limit
                 assert set(deltas[sampled].tolist()) <= members(got), (u, ta, v, tb, e, d2)
     assert most == 1  # straight crossings give one interval (the colliding set is convex)
 
@@ -354,23 +370,20 @@ def test_bad_input_is_rejected() -> None:
         still_collides((1, 0), Fraction(-1))
 
 
-def test_fast_and_cached() -> None:
+def test_cached() -> None:
+    """A second call with the same geometry is the cached result, the first computes it
+    afresh (the uncached function gives the same deltas). Speed itself is not asserted:
+    a wall-clock bound fails on a loaded machine; docs/performance.md measures it."""
     raw = crossing_deltas.__wrapped__
+    crossing_deltas.cache_clear()
     for args in (((1, 0), 240, (-1, 0), 240, (1, 0), D2),
                  ((1, 1), 400, (-1, 1), 400, (2, 0), Fraction(3, 2))):
-        best = min(_timed(raw, args) for _ in range(3))
-        assert best < 0.05
-    crossing_deltas.cache_clear()
+        assert crossing_deltas(*args) == raw(*args)
+    assert crossing_deltas.cache_info().misses == 2
     args = ((0, 1), 255, (1, 0), 255, (-1, 1), D2)
     first = crossing_deltas(*args)
     assert crossing_deltas(*args) is first
     assert crossing_deltas.cache_info().hits == 1
-
-
-def _timed(f: object, args: tuple[object, ...]) -> float:
-    t0 = time.perf_counter()
-    f(*args)  # type: ignore[operator]
-    return time.perf_counter() - t0
 
 
 # -- hulls over duration ranges (jitter) ---------------------------------------------------
