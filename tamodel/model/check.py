@@ -37,7 +37,7 @@ from tamodel.model.expr import (
     Table,
     Var,
     children,
-    substitute,
+    substituter,
 )
 from tamodel.model.intervals import Interval, IntervalWalker
 from tamodel.model.network import Assign, Network, Template
@@ -84,16 +84,6 @@ class _Bounds(IntervalWalker):
         return None
 
 
-def _clocks_in(e: Expr) -> list[Clock]:
-    if isinstance(e, Clock):
-        return [e]
-    return [c for x in children(e) for c in _clocks_in(x)]
-
-
-def _mentions(e: Expr, kind: type) -> bool:
-    return isinstance(e, kind) or any(_mentions(x, kind) for x in children(e))
-
-
 def _clock_side(e: Expr) -> bool:
     """`x` or `x - y`: the clock side of a simple or diagonal clock constraint."""
     if isinstance(e, Clock):
@@ -114,9 +104,37 @@ class _Shape:
         self.table_sizes = {t.name: len(t.values) for t in net.tables}
         self.locations = {p.name: {loc.name for loc in p.template.locations}
                           for p in net.processes}
+        # subtrees whose names were found clean, by identity (kept alive): a process's
+        # substituted guards share subtrees (one substituter per process), each is
+        # walked once instead of once per edge that reads it
+        self.clean: dict[int, Expr] = {}
+        self._clocks: dict[int, tuple[Expr, tuple[Clock, ...]]] = {}
+        self._sel: dict[int, tuple[Expr, bool]] = {}
+
+    def clocks_in(self, e: Expr) -> tuple[Clock, ...]:
+        """The clocks e reads, in order (once per shared subtree)."""
+        hit = self._clocks.get(id(e))
+        if hit is not None and hit[0] is e:
+            return hit[1]
+        out = (e,) if isinstance(e, Clock) else tuple(
+            c for x in children(e) for c in self.clocks_in(x))
+        self._clocks[id(e)] = (e, out)
+        return out
+
+    def reads_sel(self, e: Expr) -> bool:
+        """e reads a select variable (once per shared subtree)."""
+        hit = self._sel.get(id(e))
+        if hit is not None and hit[0] is e:
+            return hit[1]
+        out = isinstance(e, Sel) or any(self.reads_sel(x) for x in children(e))
+        self._sel[id(e)] = (e, out)
+        return out
 
     def names(self, e: Expr, where: str) -> None:
         """Declared names, bound parameters, constant indices in range."""
+        if self.clean.get(id(e)) is e:
+            return
+        found = len(self.problems)
         sizes: dict[str, int] | None = None
         if isinstance(e, Var):
             sizes = self.var_sizes
@@ -136,6 +154,8 @@ class _Shape:
             self.problems.append(f"{where}: no location {e.process}.{e.location}")
         for x in children(e):
             self.names(x, where)
+        if len(self.problems) == found:
+            self.clean[id(e)] = e
 
     def constraint(self, e: Expr, where: str, params: dict[str, int], guard: bool) -> None:
         """A guard (any clock-free expression and clock constraints) or an invariant."""
@@ -151,15 +171,15 @@ class _Shape:
         if not guard:
             self.problems.append(f"{where}: invariant must be a conjunction of clock <= e")
             return
-        for ck in _clocks_in(e):
+        for ck in self.clocks_in(e):
             self.problems.append(f"{where}: clock {ck.name} outside a constraint x ~ e or "
                                  "x - y ~ e")
 
     def bound(self, side: Expr, e: Expr, where: str, params: dict[str, int]) -> None:
-        if _clocks_in(e):
+        if self.clocks_in(e):
             self.problems.append(f"{where}: a clock is compared with a clock expression")
             return
-        if _mentions(e, Sel):
+        if self.reads_sel(e):
             return  # reported by the edge check
         bounds = _Bounds(self.net, params).walk(e)
         if bounds is None:
@@ -171,7 +191,8 @@ class _Shape:
         names = {loc.name for loc in t.locations}
         if t.initial not in names:
             self.problems.append(f"{process}: initial location {t.initial} does not exist")
-        invariants = {loc.name: substitute(loc.invariant, params) for loc in t.locations}
+        sub = substituter(params)  # shared subtrees of the template: substituted once
+        invariants = {loc.name: sub(loc.invariant) for loc in t.locations}
         for name, inv in invariants.items():
             where = f"{process}.{name} invariant"
             self.names(inv, where)
@@ -182,23 +203,23 @@ class _Shape:
             for end in (e.src, e.dst):
                 if end not in names:
                     self.problems.append(f"{where}: location {end} does not exist")
-            guard = substitute(e.guard, params)
+            guard = sub(e.guard)
             self.names(guard, where)
             self.constraint(guard, where, params, guard=True)
-            if _mentions(guard, Sel):
+            if self.reads_sel(guard):
                 self.problems.append(f"{where}: the guard reads a select variable")
             self.timing(e.urgent, guard, invariants.get(e.src, Const(1)), where)
             bound = {s.name for s in e.selects}
             for a in e.updates:
-                target = substitute(a.target, params)
-                value = substitute(a.value, params)
+                target = sub(a.target)
+                value = sub(a.value)
                 a = Assign(target, value)  # type: ignore[arg-type]
                 self.names(a.target, where)
                 self.names(a.value, where)
                 if isinstance(a.target, Clock) and a.value != Const(0):
                     self.problems.append(f"{where}: clock {a.target.name} is set to a value "
                                          "other than 0")
-                if _clocks_in(a.value):
+                if self.clocks_in(a.value):
                     self.problems.append(f"{where}: an assigned value reads a clock")
                 for x in _sels(a.value):
                     if x not in bound:
@@ -208,7 +229,7 @@ class _Shape:
     def timing(self, urgent: bool | None, guard: Expr, invariant: Expr, where: str) -> None:
         """Urgent edges read no clock; a timed edge `x == e` has `x <= e` at its source,
         so it fires exactly when due (every edge is eager: integer time stays exact)."""
-        clocks = _clocks_in(guard)
+        clocks = self.clocks_in(guard)
         if urgent and clocks:
             self.problems.append(f"{where}: an urgent edge's guard reads a clock")
         if urgent or not clocks:
@@ -267,10 +288,11 @@ def clock_ceiling(net: Network) -> int:
     shape = _Shape(net)
     for p in net.processes:
         params = dict(p.args)
+        sub = substituter(params)
         for loc in p.template.locations:
             if loc.invariant != Const(1):
-                shape.constraint(substitute(loc.invariant, params), p.name, params, guard=False)
+                shape.constraint(sub(loc.invariant), p.name, params, guard=False)
         for e in p.template.edges:
             if not e.urgent:
-                shape.constraint(substitute(e.guard, params), p.name, params, guard=True)
+                shape.constraint(sub(e.guard), p.name, params, guard=True)
     return shape.ceiling
