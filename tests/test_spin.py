@@ -62,6 +62,11 @@ def bmc(scenario: Path, props: list[str], out: Path) -> dict[str, Any]:
     return verdicts(r.stdout)
 
 
+# the SPIN results of the SMALL runs, by scenario, for the tests below that read them
+# (the same worker runs them: the scenario's xdist group); one compile and search less
+TRAILS: dict[str, dict[str, Any]] = {}
+
+
 @pytest.mark.parametrize("name", SMALL)
 def test_spin_verdicts_equal_bmc_and_every_trail_replays(name: str, tmp_path: Path) -> None:
     scenario = SCENARIOS / f"{name}.yaml"
@@ -87,15 +92,20 @@ def test_spin_verdicts_equal_bmc_and_every_trail_replays(name: str, tmp_path: Pa
         again = json.loads(replay.stdout)
         assert again["properties"][prop]["verdict"] == "violated"
         assert again["properties"][prop]["time_ms"] == v["time_ms"]
-        text = run("simulate", scenario, "--replay", trace)
-        assert "replay: reproduced the trace exactly" in text.stdout
+        # the interpreter's own step-by-step comparison with the trace (the text report's
+        # "replay: reproduced the trace exactly" is this field: tests/test_replay.py)
+        assert again["replay"] == {"reproduced": True, "difference": None}
+    TRAILS[name] = data
 
 
+@pytest.mark.xdist_group("small-merge-phases")  # after its SMALL run, on its worker
 def test_a_trail_with_choices_names_them(tmp_path: Path) -> None:
     """small-merge-phases collides for every phase pair: the trace records the two
-    phases SPIN chose, and the replay takes exactly those."""
-    code, data = spin(SCENARIOS / "small-merge-phases.yaml", ["no_collision"], tmp_path)
-    assert code == 1
+    phases SPIN chose, and the replay takes exactly those (the SMALL test replayed it)."""
+    data = TRAILS.get("small-merge-phases")
+    if data is None:  # run on its own: check it here
+        code, data = spin(SCENARIOS / "small-merge-phases.yaml", ["no_collision"], tmp_path)
+        assert code == 1
     saved = json.loads(Path(data["properties"]["no_collision"]["trace"]).read_text())
     phases = [c for c in saved["choices"] if c["label"] == "phase"]
     assert sorted(c["process"] for c in phases) == ["Scanner_east", "Scanner_north"]
