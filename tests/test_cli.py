@@ -418,11 +418,11 @@ def test_timeout_is_unknown_verdict(tmp_path: Path) -> None:
     """A run out of time is verdict `unknown`, exit 3, and stops close to the limit (the
     exit code a shell sees for it: tests/test_hostile_input.py, in a subprocess)."""
     result = tamodel("bmc", "scenarios/thesis-working-noisy.yaml", "--engine", "z3",
-                     "--timeout", "1", "--property", "no_stuck", "--json", "--out", tmp_path)
+                     "--timeout", "0.5", "--property", "no_stuck", "--json", "--out", tmp_path)
     data = ok_json(result, code=3)
     assert data["properties"]["no_stuck"]["verdict"] == "unknown"
     assert data["stopped"] == "timeout"
-    assert data["elapsed_s"] < 1 + 5  # the engine's own clock: the deadline is honoured
+    assert data["elapsed_s"] < 0.5 + 5  # the engine's own clock: the deadline is honoured
 
 
 @pytest.mark.xdist_group("thesis-nonworking-noisy")  # its worker has the model built
@@ -430,13 +430,13 @@ def test_prove_stops_at_the_timeout_inside_one_wide_instant(tmp_path: Path) -> N
     """The noisy case's first instant alone has every phase vector as a branch: the
     exploration must stop inside it (it ran on for over 10 minutes before)."""
     started = time.monotonic()
-    result = tamodel("prove", "scenarios/thesis-nonworking-noisy.yaml", "--timeout", "2",
+    result = tamodel("prove", "scenarios/thesis-nonworking-noisy.yaml", "--timeout", "0.5",
                      "--max-states", "100000000", "--json", "--out", tmp_path)
     data = ok_json(result, code=3)
     assert data["stopped"] == "timeout"
     assert {v["verdict"] for v in data["properties"].values()} == {"unknown"}
-    assert data["elapsed_s"] < 2 + 5  # the engine's own clock: the deadline is honoured
-    assert time.monotonic() - started < 2 + 60  # a hang detector (model build under load)
+    assert data["elapsed_s"] < 0.5 + 5  # the engine's own clock: the deadline is honoured
+    assert time.monotonic() - started < 0.5 + 60  # a hang detector (model build under load)
 
 
 def test_simulate_does_not_claim_no_livelock_for_a_run_cut_at_the_horizon() -> None:

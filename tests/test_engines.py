@@ -115,7 +115,7 @@ def test_z3_solves_for_the_backoff_choices_that_strand_a_robot(tmp_path: Path) -
 
 @pytest.mark.xdist_group("thesis-nonworking-noisy")  # the worker that builds it
 def test_z3_timeout_is_a_verdict() -> None:
-    r = Bmc(system("thesis-nonworking-noisy").model, ["no_stuck"]).check_until(None, 2)
+    r = Bmc(system("thesis-nonworking-noisy").model, ["no_stuck"]).check_until(None, 0.5)
     assert verdicts(r) == {"no_stuck": "unknown"} and r.stopped == "timeout"
 
 
