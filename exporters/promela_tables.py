@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from exporters.uppaal_tables import _materialize, _never_crossing
 from tamodel.errors import InputError
 from tamodel.model.expr import (
     BinOp,
@@ -88,8 +89,12 @@ def plan_tables(model: Model) -> TablePlan:
     tables = model.network.tables
     lazy = [t for t in tables if isinstance(t.values, LazyValues)]
     if sum(len(t.values) for t in lazy) <= FULL_ENTRIES:
-        return TablePlan(tuple(PrintedTable(t, len(t.values), list(t.values), {}, 0)
-                               for t in tables), ())
+        # a crossing entry whose two segments never come close is its "never" value
+        # without the per-delta scan (exact: exporters/uppaal_tables.py, which prints the
+        # same tables; most entries of a window table are such pairs)
+        never = _never_crossing(model) if lazy else {}
+        return TablePlan(tuple(PrintedTable(t, len(t.values), list(_materialize(t, never).values),
+                                            {}, 0) for t in tables), ())
     small = {t.name: t for t in tables if not isinstance(t.values, LazyValues)}
     needed = _needed(model, {t.name for t in lazy}, small)
     count = sum(len(v) for v in needed.values())
