@@ -99,8 +99,9 @@ def test_a_bad_key_is_one_error_before_anything_is_written(tmp_path: Path) -> No
     r = run("sweep", WAIT_PASS, "--vary", "defaults.speed=0.5,-1", "--out", out)
     assert r.code == 2 and "defaults.speed" in r.stderr
     assert not out.exists()
-    sweep(out)
-    again = sweep(out)  # a second sweep into the same directory is refused, not mixed in
+    one = ("--vary", "defaults.speed=1.4")  # one point: the refusal reads the directory
+    assert sweep(out, grid=one).code == 0
+    again = sweep(out, grid=one)  # a second sweep into the same directory is refused, not mixed in
     assert again.code == 2 and "--resume" in again.stderr
 
 
