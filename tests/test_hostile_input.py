@@ -336,8 +336,20 @@ def test_ctrl_c_in_search_keeps_the_collision_found(tmp_path: Path) -> None:
         if "search: no_collision violated" in line:
             break
     time.sleep(0.5)
+    # the child's signal masks (SigBlk/SigIgn/SigCgt), for the message should it not
+    # stop: SIGINT is bit 2; an ignored or blocked SIGINT is inherited from this process
+    masks = [ln.strip() for ln in Path(f"/proc/{proc.pid}/status").read_text().splitlines()
+             if ln.startswith(("SigBlk", "SigIgn", "SigCgt"))]
     os.kill(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    try:
+        out, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        raise AssertionError(f"no stop 120 s after SIGINT; child {masks}; this process: "
+                             f"SIGINT {signal.getsignal(signal.SIGINT)}, blocked "
+                             f"{signal.pthread_sigmask(signal.SIG_BLOCK, [])}; "
+                             f"stderr {''.join(seen)[-500:]} {err[-1500:]}") from None
     assert "Traceback" not in err, err
     assert proc.returncode == 1, (proc.returncode, out, "".join(seen) + err)
     assert "no_collision   VIOLATED" in out and "stopped: interrupted" in out
