@@ -325,10 +325,19 @@ def test_ctrl_c_in_search_keeps_the_collision_found(tmp_path: Path) -> None:
     import signal
     import time
 
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "tamodel", "bmc", "scenarios/small-merge-any.yaml",
-         "--engine", "search", "--timeout", "300", "--out", str(tmp_path)],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Start the program as a shell does, with Ctrl-C delivered: an ignored SIGINT is
+    # inherited through exec, and in loaded full-suite runs the xdist worker had SIGINT
+    # ignored (SIG_IGN, with SIGQUIT: the child's SigIgn 0x1001006), so the search never
+    # saw it and ran to its 300 s budget. A handled SIGINT is reset to the default in the
+    # child, whose Python then turns it into KeyboardInterrupt.
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "tamodel", "bmc", "scenarios/small-merge-any.yaml",
+             "--engine", "search", "--timeout", "300", "--out", str(tmp_path)],
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert proc.stderr is not None
     seen = []
     for line in proc.stderr:  # progress lines arrive as the search finds things
@@ -337,7 +346,7 @@ def test_ctrl_c_in_search_keeps_the_collision_found(tmp_path: Path) -> None:
             break
     time.sleep(0.5)
     # the child's signal masks (SigBlk/SigIgn/SigCgt), for the message should it not
-    # stop: SIGINT is bit 2; an ignored or blocked SIGINT is inherited from this process
+    # stop: SIGINT is bit 2 (0x2)
     masks = [ln.strip() for ln in Path(f"/proc/{proc.pid}/status").read_text().splitlines()
              if ln.startswith(("SigBlk", "SigIgn", "SigCgt"))]
     os.kill(proc.pid, signal.SIGINT)
