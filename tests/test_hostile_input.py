@@ -325,10 +325,19 @@ def test_ctrl_c_in_search_keeps_the_collision_found(tmp_path: Path) -> None:
     import signal
     import time
 
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "tamodel", "bmc", "scenarios/small-merge-any.yaml",
-         "--engine", "search", "--timeout", "300", "--out", str(tmp_path)],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Start the program as a shell does, with Ctrl-C delivered: an ignored SIGINT is
+    # inherited through exec, and in loaded full-suite runs the xdist worker had SIGINT
+    # ignored (SIG_IGN, with SIGQUIT: the child's SigIgn 0x1001006), so the search never
+    # saw it and ran to its 300 s budget. A handled SIGINT is reset to the default in the
+    # child, whose Python then turns it into KeyboardInterrupt.
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "tamodel", "bmc", "scenarios/small-merge-any.yaml",
+             "--engine", "search", "--timeout", "300", "--out", str(tmp_path)],
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert proc.stderr is not None
     seen = []
     for line in proc.stderr:  # progress lines arrive as the search finds things
@@ -336,8 +345,20 @@ def test_ctrl_c_in_search_keeps_the_collision_found(tmp_path: Path) -> None:
         if "search: no_collision violated" in line:
             break
     time.sleep(0.5)
+    # the child's signal masks (SigBlk/SigIgn/SigCgt), for the message should it not
+    # stop: SIGINT is bit 2 (0x2)
+    masks = [ln.strip() for ln in Path(f"/proc/{proc.pid}/status").read_text().splitlines()
+             if ln.startswith(("SigBlk", "SigIgn", "SigCgt"))]
     os.kill(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    try:
+        out, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        raise AssertionError(f"no stop 120 s after SIGINT; child {masks}; this process: "
+                             f"SIGINT {signal.getsignal(signal.SIGINT)}, blocked "
+                             f"{signal.pthread_sigmask(signal.SIG_BLOCK, [])}; "
+                             f"stderr {''.join(seen)[-500:]} {err[-1500:]}") from None
     assert "Traceback" not in err, err
     assert proc.returncode == 1, (proc.returncode, out, "".join(seen) + err)
     assert "no_collision   VIOLATED" in out and "stopped: interrupted" in out
