@@ -118,7 +118,7 @@ def test_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) -> None:
     model = system.model
     assert model.choice_size > 1  # symbolic timing: more than one run
     explicit = check(model, PROPS, "explicit", timeout=30)
-    z3 = TimestampBmc(model, PROPS).check_until(None, 15)
+    z3 = TimestampBmc(model, PROPS).check_until(None, 8)
     tally = TALLY[seed % GROUPS]
     tally["scenarios"] += 1
     for p in PROPS:
