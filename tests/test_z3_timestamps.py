@@ -258,3 +258,79 @@ def test_fast_and_or_build_the_same_terms_as_z3py() -> None:
     assert fast_and(a, True).eq(z3lib.And(a, True))
     assert fast_and().eq(z3lib.BoolVal(True)) and fast_or().eq(z3lib.BoolVal(False))
     assert fast_or(b).eq(b)
+
+
+def linear(e: Any) -> dict[str, int]:
+    """The variables and integer coefficients of a linear integer term (constant dropped)."""
+    import z3 as z3lib
+
+    if z3lib.is_int_value(e):
+        return {}
+    if z3lib.is_const(e):
+        return {str(e): 1}
+    if z3lib.is_add(e) or z3lib.is_sub(e):
+        out: dict[str, int] = {}
+        for i, c in enumerate(e.children()):
+            sign = -1 if z3lib.is_sub(e) and i > 0 else 1
+            for k, v in linear(c).items():
+                out[k] = out.get(k, 0) + sign * v
+        return {k: v for k, v in out.items() if v}
+    if z3lib.is_mul(e):
+        a, b = e.children()
+        if z3lib.is_int_value(a):
+            return {k: a.as_long() * v for k, v in linear(b).items()}
+        if z3lib.is_int_value(b):
+            return {k: b.as_long() * v for k, v in linear(a).items()}
+    if z3lib.is_app_of(e, z3lib.Z3_OP_UMINUS):
+        return {k: -v for k, v in linear(e.children()[0]).items()}
+    raise AssertionError(f"not a linear term: {e}")
+
+
+def atoms(terms: list[Any]) -> list[Any]:
+    """Every integer comparison in the terms."""
+    import z3 as z3lib
+
+    seen: set[int] = set()
+    out = []
+    todo = list(terms)
+    while todo:
+        e = todo.pop()
+        if e.get_id() in seen:
+            continue
+        seen.add(e.get_id())
+        if z3lib.is_bool(e) and e.num_args() == 2 and z3lib.is_int(e.arg(0)) and (
+                z3lib.is_le(e) or z3lib.is_lt(e) or z3lib.is_ge(e) or z3lib.is_gt(e)
+                or z3lib.is_eq(e)):
+            out.append(e)
+        else:
+            todo.extend(e.children())
+    return out
+
+
+@pytest.mark.parametrize("name", ["small-merge-phases", "small-follow-jitter"])
+def test_the_formula_is_in_difference_logic(name: str) -> None:
+    """With fixed or small jitter every arithmetic atom the engine asks is `x - y ~ c` or a
+    bound (what lets the dense difference-logic solver run, DESIGN-NOTES "Selected states
+    and difference logic"), and the engine says so; the formula of a large jitter is not."""
+    from tamodel.engines.timestamps import JITTER_ENUM, Encoding
+
+    model = scenario(name)
+    bmc = TimestampBmc(model, PROPS[:4])
+    f = bmc.facts
+    assert 2 * f.jitter + 1 <= JITTER_ENUM
+    depths = {r.id: bmc._start_depth(r) for r in f.robots}
+    layers = {r.id: explore(f, r, depths[r.id] + 1) for r in f.robots}
+    enc = Encoding(model, f, layers, depths, bmc.horizon, None, bmc.cells)
+    terms = [*enc.constraints, *[q.term for q in bmc._queries(enc, PROPS[:4])]]
+    found = atoms(terms)
+    assert len(found) > 100
+    for a in found:
+        lin = linear(a.arg(0) - a.arg(1))
+        assert len(lin) <= 2 and all(abs(v) == 1 for v in lin.values()), a
+        assert len(lin) < 2 or sum(lin.values()) == 0, a  # x - y, not x + y
+    assert enc.dl
+    wide = scenario("small-merge-any")  # +-50 ms: the half event keeps a 2 * ht atom
+    wb = TimestampBmc(wide, ["no_collision"])
+    wd = {r.id: wb._start_depth(r) for r in wb.facts.robots}
+    wl = {r.id: explore(wb.facts, r, wd[r.id] + 1) for r in wb.facts.robots}
+    assert not Encoding(wide, wb.facts, wl, wd, wb.horizon, None, wb.cells).dl

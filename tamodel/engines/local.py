@@ -240,8 +240,9 @@ def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
     `occupancy`, a record can block (the cell behind be occupied) at a step only when
     another robot can be perceived there during that step's scan window. With `horizon`,
     exploring stops at the first layer whose every state is final or past it. With `cut`,
-    likewise, and a state past it is frozen (it stays, DESIGN-NOTES "Time-bounded
-    rounds")."""
+    likewise, and a state past it is frozen (it stays; DESIGN-NOTES "Selected states and
+    difference logic": sound for everything up to `cut`, and the occupancy after the last
+    layer is the whole route tree anyway)."""
     if cut is not None:
         horizon = cut if horizon is None else min(horizon, cut)
     s0 = Local(INIT, r.start_g, r.start_g, r.head0)
