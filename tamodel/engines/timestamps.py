@@ -838,7 +838,7 @@ class Encoding:
                 if cands:
                     out.append(fast_and(fast_or(*cands), when))
         # one crossing past the other standing
-        for (u, v, moves_u, stand_v) in ((a, b, moves_a, stand_b), (b, a, moves_b, stand_a)):
+        for (u, v, moves_u) in ((a, b, moves_a), (b, a, moves_b)):
             for su in range(u.depth):
                 if not moves_u[su]:
                     continue
