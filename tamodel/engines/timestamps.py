@@ -890,22 +890,14 @@ class Encoding:
                         ends = (hi_t, stu.arr, z3.IntVal(h))
                         when = fast_and(*[a <= b for a in (lo_t, stu.cs) for b in ends],
                                         self.covered_by(stu.t, commit))
-                        starts: dict[int, z3.BoolRef] = {}  # one atom per window end
-                        stops: dict[int, z3.BoolRef] = {}
-
-                        def meets(wlo: int, whi: int) -> z3.BoolRef:
-                            if whi not in starts:
-                                starts[whi] = lo_t - stu.cs <= whi
-                            if wlo not in stops:
-                                stops[wlo] = fast_and(*[b - stu.cs >= wlo for b in ends])
-                            return fast_and(starts[whi], stops[wlo])
-
+                        memo_w: dict[tuple[str, int], z3.BoolRef] = {}  # one atom per end
                         alts = []
                         for gu, gu2, gv, skey, base_u, uvec, e, wins in cands:
                             guard = fast_and(crossing(u, su, gu, gu2),
                                              stv.at({gv}))
                             alts.append(fast_and(guard, fast_or(*[
-                                fast_and(self._in_cell(stu, base_u, cu), meets(wlo, whi))
+                                fast_and(self._in_cell(stu, base_u, cu),
+                                         _meets(lo_t, stu.cs, ends, wlo, whi, memo_w))
                                 for cu, (wlo, whi) in wins if whi >= 0])))
                             self.hits.append(Hit(skey, fast_and(guard, when), uvec, None, e, d2,
                                                  (stu, base_u), None, None, (c0, c1)))
@@ -935,6 +927,17 @@ class Encoding:
 
 
 T = TypeVar("T")
+
+
+def _meets(lo_t: z3.ArithRef, cs: z3.ArithRef, ends: tuple[z3.ArithRef, ...], wlo: int,
+           whi: int, memo: dict[tuple[str, int], z3.BoolRef]) -> z3.BoolRef:
+    """The overlap [max(lo_t, cs), min(ends)] - cs meets the still window [wlo, whi],
+    spelled out per argument of max and min (no ite terms); one atom per window end."""
+    if ("hi", whi) not in memo:
+        memo["hi", whi] = lo_t - cs <= whi
+    if ("lo", wlo) not in memo:
+        memo["lo", wlo] = fast_and(*[b - cs >= wlo for b in ends])
+    return fast_and(memo["hi", whi], memo["lo", wlo])
 
 
 def _by_cell(items: Iterable[T], cell: Callable[[T], tuple[int, int]]
