@@ -322,9 +322,12 @@ class Encoding:
             # the same bounds per state: implied, but they let the solver refute a
             # far-fetched timing from the selected state alone
             if len(spans) > 1:
+                by_span: dict[tuple[int, int], list[z3.BoolRef]] = {}
                 for x, (xlo, xhi, _since) in spans.items():
                     if xlo > lo or xhi < hi:
-                        self.add(z3.Implies(st.sel[x], fast_and(st.t >= xlo, st.t <= xhi)))
+                        by_span.setdefault((xlo, xhi), []).append(st.sel[x])
+                for (xlo, xhi), vs in by_span.items():
+                    self.add(z3.Implies(fast_or(*vs), fast_and(st.t >= xlo, st.t <= xhi)))
         self.add(u.steps[0].t == u.phase)
 
     def _timing(self, u: RobotUnrolling) -> None:
@@ -348,12 +351,15 @@ class Encoding:
                 st.cs, st.arr, st.ht = (z3.Int(f"{p}{n}{s}") for n in ("cs", "arr", "ht"))
                 st.tc = st.arr - st.cs
                 by_cross: dict[int, list[z3.BoolRef]] = {}
+                by_turn: dict[int, list[z3.BoolRef]] = {}
                 for e in moves:
                     turn, cross = self.move_times(u, e)
                     if e.kind == MOVE:
                         (straight if turn == 0 else turned).append(e.var)
                     by_cross.setdefault(cross, []).append(e.var)
-                    self.add(z3.Implies(e.var, st.cs - st.t == turn))
+                    by_turn.setdefault(turn, []).append(e.var)
+                for turn, vs in by_turn.items():
+                    self.add(z3.Implies(fast_or(*vs), st.cs - st.t == turn))
                 self._durations(st, s, u, by_cross)
                 self.add(z3.Implies(z3.Not(st.moving), fast_and(
                     st.ht == st.t, st.cs == st.t, st.arr == st.t)))
@@ -553,23 +559,29 @@ class Encoding:
             reading = self._reading(u, s)
             if reading:
                 self._guards(u, s, sigma, reading)
-            # next time, per edge
-            nxt_scan = sigma + f.rate
+            # next time, by kind of step (one implication per kind, not per edge)
+            groups: dict[str, list[z3.BoolRef]] = {"move": [], "back": [], "scan": [],
+                                                   "now": []}
             for e in st.edges:
-                if e.kind in (MOVE, BACK):
-                    assert st.arr is not None
-                    if f.scan_first and e.kind == MOVE:
-                        lo, hi = self._t_bounds(u, s + 1)
-                        arrival = self._scan_instant(u, f"ma{s}", lo, hi)
-                        self.add(z3.Implies(e.var, fast_and(nx.t == arrival,
-                                                            arrival >= st.arr,
-                                                            arrival - f.rate < st.arr)))
-                    else:
-                        self.add(z3.Implies(e.var, nx.t == st.arr))
-                elif e.kind == WAIT or (e.kind == REPLAN and f.scan_first):
-                    self.add(z3.Implies(e.var, nx.t == nxt_scan))
-                else:
-                    self.add(z3.Implies(e.var, nx.t == st.t))
+                groups["move" if e.kind == MOVE else "back" if e.kind == BACK
+                       else "scan" if e.kind == WAIT or (e.kind == REPLAN and f.scan_first)
+                       else "now"].append(e.var)
+            if groups["move"] or groups["back"]:
+                assert st.arr is not None
+            if f.scan_first and groups["move"]:
+                assert st.arr is not None
+                lo, hi = self._t_bounds(u, s + 1)
+                arrival = self._scan_instant(u, f"ma{s}", lo, hi)
+                self.add(z3.Implies(fast_or(*groups["move"]), fast_and(
+                    nx.t == arrival, arrival >= st.arr, arrival - f.rate < st.arr)))
+            elif groups["move"]:
+                groups["back"] += groups["move"]
+            if groups["back"]:
+                self.add(z3.Implies(fast_or(*groups["back"]), nx.t == st.arr))
+            if groups["scan"]:
+                self.add(z3.Implies(fast_or(*groups["scan"]), nx.t == sigma + f.rate))
+            if groups["now"]:
+                self.add(z3.Implies(fast_or(*groups["now"]), nx.t == st.t))
 
     def _guards(self, u: RobotUnrolling, s: int, sigma: z3.ArithRef,
                 reading: set[Local]) -> None:
