@@ -107,7 +107,10 @@ def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | No
         return TimestampBmc(model, properties, horizon, say).check_until(depth, timeout)
     say(f"z3 BMC up to {horizon} ms (fixed timing: the instant unrolling first)")
     bounded = [p for p in properties if p != "no_livelock"]
-    first = Bmc(model, bounded, horizon, say).check_until(depth, timeout / 2)
+    # a quarter of the budget, at most 15 s: where the instant unrolling wins it is done in
+    # seconds (thesis-working 4 s, thesis-nonworking 14 s), and a congested fleet's
+    # timestamp rounds need the rest (random-32-32-10-n4: 94 s; DESIGN-NOTES)
+    first = Bmc(model, bounded, horizon, say).check_until(depth, min(15.0, timeout / 4))
     open_props = [p for p in properties
                   if p == "no_livelock" or first.properties[p].verdict == "unknown"]
     if not open_props:

@@ -1084,40 +1084,41 @@ class TimestampBmc:
             # what is left (the coverage query counted), so one hard query cannot starve
             # the others of a verdict
             queries.sort(key=lambda q: q.name == "no_collision")
+            cheap = [q for q in queries if q.name != "no_collision"]
+            last = [q for q in queries if q.name == "no_collision"]
             starved = []
-            for k, q in enumerate(queries):
+            for k, q in enumerate(cheap):
                 tq = time.monotonic()
-                share = None if deadline is None else \
-                    tq + (deadline - tq) / (len(queries) - k + 1)
-                r, solver = self._solve(enc, base, q, share)
-                self.progress(f"  {q.name}: {r} in {time.monotonic() - tq:.2f} s")
-                if r is None:
-                    starved.append(q.name)
-                elif r == z3.sat:
-                    verdicts[q.name] = self._counterexample(enc, solver.model(), q.name, depths)
-                    open_props.remove(q.name)
-            if starved:
-                stopped = "timeout"
-            # a query that ran out of time does not waste the others' answers: the
-            # coverage query (its share of the time was kept) can still make every
-            # unsat one hold for the horizon
-            if not open_props or (stopped and set(starved) >= set(open_props)):
+                self._ask(enc, q, None if deadline is None else
+                          tq + (deadline - tq) / (len(queries) - k + 1),
+                          verdicts, open_props, starved)
+            if not open_props or (starved and set(starved) >= set(open_props)):
+                stopped = "timeout" if starved else stopped
                 break
             # one query for all robots: unsat = every run covered to the horizon; a model
-            # names the robots that ran short in it (others, if any, show next round)
+            # names the robots that ran short in it (others, if any, show next round). It
+            # comes before no_collision, which then may use all the time left when this
+            # is the last round (measured on random-32-32-10-n4: no_collision needs 33 s
+            # there, more than the share it had when asked before coverage)
             cov = enc.coverage()
             tq = time.monotonic()
-            r, solver = self._check(base, fast_or(*cov.values()), deadline)
+            r, cov_solver = self._check(base, fast_or(*cov.values()), None if deadline is None
+                                        else tq + (deadline - tq) / (1 + len(last)))
             self.progress(f"  coverage: {r} in {time.monotonic() - tq:.2f} s")
-            if r is None:
+            for q in last:
+                tq = time.monotonic()
+                self._ask(enc, q, None if deadline is None else deadline if r == z3.unsat
+                          else tq + (deadline - tq) / 2, verdicts, open_props, starved)
+            if starved or r is None:
                 stopped = "timeout"
-                break
+            # a query that ran out of time does not waste the others' answers: with the
+            # coverage query unsat every unsat one holds for the horizon
             if r == z3.unsat:
                 covered = True
                 break
-            if stopped:
+            if stopped or not open_props:
                 break
-            model = solver.model()
+            model = cov_solver.model()
             short = [rid for rid, term in cov.items()
                      if z3.is_true(model.eval(term, model_completion=True))]
             # every robot's run is finite (its control graph is acyclic, DESIGN-NOTES), so
@@ -1160,6 +1161,21 @@ class TimestampBmc:
         stats["duration_cuts"] = self.cells.refinements
         return CheckResult({p: verdicts[p] for p in self.props}, depth, self.horizon, covered,
                            ENGINE, self.calls, self.solver_s, elapsed, stopped, stats)
+
+    def _ask(self, enc: Encoding, q: Query, share: float | None,
+             verdicts: dict[str, PropertyVerdict], open_props: list[str],
+             starved: list[str]) -> None:
+        """One property query of a round: a model is a counterexample (replayed), out of
+        time is noted as starved."""
+        tq = time.monotonic()
+        r, solver = self._solve(enc, enc.constraints, q, share)
+        self.progress(f"  {q.name}: {r} in {time.monotonic() - tq:.2f} s")
+        if r is None:
+            starved.append(q.name)
+        elif r == z3.sat:
+            verdicts[q.name] = self._counterexample(enc, solver.model(), q.name,
+                                                    {u.r.id: u.depth for u in enc.robots})
+            open_props.remove(q.name)
 
     def _livelock(self, deadline: float | None) -> PropertyVerdict:
         """no_livelock from the robots' control graphs: acyclic means no cycle exists."""
