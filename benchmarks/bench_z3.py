@@ -75,6 +75,7 @@ enc = ts.Encoding(model, f, layers, depths, bmc.horizon)
 queries = bmc._queries(enc, list(bmc.props))
 out = {"build_s": round(time.monotonic() - t0, 2), "constraints": len(enc.constraints)}
 budget = float(sys.argv[2])
+bmc.dl = getattr(enc, "dl", False)  # the solver setting the engine would pick
 for q in queries:
     tq = time.monotonic()
     check = getattr(bmc, "_check_query", None)

@@ -674,24 +674,18 @@ class Encoding:
         return out
 
     def no_collision(self) -> z3.BoolRef:
-        parts = self.no_collision_parts()
-        return fast_or(*parts)
-
-    def no_collision_parts(self) -> list[z3.BoolRef]:
-        """One disjunction per pair of robots that can meet: a collision is a model of any.
-        Asked one pair at a time they are decided much faster than as one Or (measured on
-        random-32-32-10-n4: the single query timed out at 54 s, the pairs took 2-17 s each),
-        as each query's preprocessing then cuts the unrolling to what that pair needs."""
-        self.hits = []  # re-tested by `spurious`: the parts are over the cells' hulls
-        parts: list[z3.BoolRef] = []
+        """Some pair of robots that can meet collides: one disjunction over the pairs.
+        Asked as one query, not one pair at a time: measured on random-32-32-10-n4's
+        second round (depths 7/12/25/48, 257,903 constraints), 13.4 s for the whole Or
+        against 8.6 + 16.8 + 9.0 s for its three pairs (each re-preprocesses the whole
+        unrolling). With the integer-state encoding before it was the other way round."""
+        self.hits = []  # re-tested by `spurious`: the terms are over the cells' hulls
+        terms: list[z3.BoolRef] = []
         col = self.f.collision
         for ia in range(len(self.robots)):
             for ib in range(ia + 1, len(self.robots)):
-                d2 = col.distance2[ia][ib]
-                terms = self._pair(self.robots[ia], self.robots[ib], d2)
-                if terms:
-                    parts.append(fast_or(*terms))
-        return parts
+                terms += self._pair(self.robots[ia], self.robots[ib], col.distance2[ia][ib])
+        return fast_or(*terms)
 
     def _moves(self, u: RobotUnrolling, s: int) -> list[tuple[int, int]]:
         """The moves (g, g') step s can make whose crossing can start by the horizon."""
@@ -1015,7 +1009,6 @@ class Hit:
 class Query:
     name: str
     term: z3.BoolRef
-    parts: list[z3.BoolRef] | None = None  # term = Or(parts), asked one part at a time
 
 
 class TimestampBmc:
@@ -1202,46 +1195,13 @@ class TimestampBmc:
                 "in_free_space": enc.in_free_space}
         out = []
         for p in props:
-            if p == "no_collision":
-                parts = enc.no_collision_parts()
-                out.append(Query(p, fast_or(*parts), parts))
-            else:
-                out.append(Query(p, make[p]()))
+            out.append(Query(p, enc.no_collision() if p == "no_collision" else make[p]()))
         return out
-
-    def _check_query(self, base: list[z3.BoolRef], q: Query, deadline: float | None
-                     ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
-        """`_check` of the query, one part at a time when it has parts: the first sat part
-        is the answer; unsat when every part is. Each part first gets an equal share of
-        the time; the parts that ran out then share what is left (one hard pair must not
-        keep an easy pair's collision from being found)."""
-        if not q.parts:
-            return self._check(base, q.term, deadline)
-        todo = list(q.parts)
-        solver = z3.SolverFor("QF_LIA")
-        for last_pass in (False, True):
-            late = []
-            for k, part in enumerate(todo):
-                now = time.monotonic()
-                share = None if deadline is None else now + (deadline - now) / (len(todo) - k)
-                r, solver = self._check(base, part, share)
-                self.progress(f"    part {k + 1}/{len(todo)}: {r} in "
-                              f"{time.monotonic() - now:.2f} s")
-                if r == z3.sat:
-                    return r, solver
-                if r is None:
-                    late.append(part)
-            if not late:
-                return z3.unsat, solver
-            if last_pass or deadline is None or time.monotonic() >= deadline:
-                break
-            todo = late
-        return None, solver
 
     def _solve(self, enc: Encoding, base: list[z3.BoolRef], q: Query, deadline: float | None
                ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
-        """`_check_query`; for no_collision, refined until its model is exact."""
-        r, solver = self._check_query(base, q, deadline)
+        """`_check`; for no_collision, refined until its model is exact."""
+        r, solver = self._check(base, q.term, deadline)
         while q.name == "no_collision" and r == z3.sat:
             spurious = enc.spurious(solver.model())
             if not spurious:
@@ -1252,9 +1212,8 @@ class TimestampBmc:
             self.progress(f"  no_collision: {len(spurious)} collision(s) only in a jitter "
                           f"hull; {self.cells.refinements} duration cut(s) so far, again")
             enc.tick()
-            parts = enc.no_collision_parts()
-            q = Query(q.name, fast_or(*parts), parts)
-            r, solver = self._check_query(base, q, deadline)
+            q = Query(q.name, enc.no_collision())
+            r, solver = self._check(base, q.term, deadline)
         return r, solver
 
     def _check(self, base: list[z3.BoolRef], term: z3.BoolRef, deadline: float | None
