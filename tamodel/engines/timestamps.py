@@ -136,6 +136,7 @@ class Step:
     t: z3.ArithRef
     sel: dict[Local, z3.BoolRef]
     edges: list[Edge] = field(default_factory=list)
+    reading: set[Local] = field(default_factory=set)  # states whose outcome the record picks
     kind: dict[int, z3.BoolRef] = field(default_factory=dict)
     moving: z3.BoolRef | None = None  # a forward or back move
     tc: z3.ArithRef | None = None  # crossing duration (arr - cs)
@@ -195,20 +196,24 @@ class RobotUnrolling:
         for s in range(depth):
             st = self.steps[s]
             into: dict[Local, list[z3.BoolRef]] = {}
+            outs: dict[Local, list[z3.BoolRef]] = {}  # of the states that read the record
             for i, x in enumerate(sorted(st.sel)):
-                outs = list(layers.successors(f, r, x, s))
-                for j, (kind, y, b) in enumerate(outs):
-                    var = st.sel[x] if len(outs) == 1 else z3.Bool(f"{p}e{s}_{i}_{j}")
+                succ = list(layers.successors(f, r, x, s))
+                if len(succ) > 1:
+                    st.reading.add(x)
+                for j, (kind, y, b) in enumerate(succ):
+                    var = st.sel[x] if len(succ) == 1 else z3.Bool(f"{p}e{s}_{i}_{j}")
                     st.edges.append(Edge(x, kind, y, b, var))
                     into.setdefault(y, []).append(var)
+                    if len(succ) > 1:
+                        outs.setdefault(x, []).append(var)
             # one target: surely selected (exactly one edge is taken at every step)
             nxt = Step(z3.Int(f"{p}t{s + 1}"), {
                 y: z3.BoolVal(True) if len(into) == 1 else z3.Bool(f"{p}s{s + 1}_{i}")
                 for i, (y, _vs) in enumerate(sorted(into.items()))})
             self.steps.append(nxt)
-            enc.link(self, s, into)
-        self._cells: dict[int, dict[int, z3.BoolRef]] = {}
-        self._heads: dict[int, dict[int, z3.BoolRef]] = {}
+            enc.link(self, s, outs, into)
+        self._groups: dict[tuple[str, int], dict[int, z3.BoolRef]] = {}
 
     def domain(self, s: int) -> set[Local]:
         return set(self.steps[min(s, self.depth)].sel)
@@ -217,26 +222,26 @@ class RobotUnrolling:
         """(earliest, latest decision time, earliest arrival) of state x at step s."""
         return self.layers.spans[min(s, len(self.layers.spans) - 1)][x]
 
-    def cells(self, s: int, f: FleetFacts) -> dict[int, z3.BoolRef]:
+    def cells(self, s: int) -> dict[int, z3.BoolRef]:
         """Per cell: the state selected at step s stands in it."""
-        got = self._cells.get(s)
-        if got is None:
-            by: dict[int, list[z3.BoolRef]] = {}
-            for x, v in self.steps[s].sel.items():
-                by.setdefault(f.cell(x.g), []).append(v)
-            got = self._cells[s] = {c: self.enc.define(f"{self.p}c{s}_{c}", fast_or(*vs))
-                                    for c, vs in by.items()}
-        return got
+        return self._grouped(s, "c", lambda x: self.enc.f.cell(x.g))
 
     def heads(self, s: int) -> dict[int, z3.BoolRef]:
         """Per heading: the state selected at step s has it."""
-        got = self._heads.get(s)
+        return self._grouped(s, "h", lambda x: x.head)
+
+    def _grouped(self, s: int, tag: str, key: Callable[[Local], int]
+                 ) -> dict[int, z3.BoolRef]:
+        """Per value of `key`: the state selected at step s has it (one named Boolean
+        each, built once per step and tag)."""
+        got = self._groups.get((tag, s))
         if got is None:
             by: dict[int, list[z3.BoolRef]] = {}
             for x, v in self.steps[s].sel.items():
-                by.setdefault(x.head, []).append(v)
-            got = self._heads[s] = {h: self.enc.define(f"{self.p}h{s}_{h}", fast_or(*vs))
-                                    for h, vs in by.items()}
+                by.setdefault(key(x), []).append(v)
+            got = self._groups[tag, s] = {
+                k: self.enc.define(f"{self.p}{tag}{s}_{k}", fast_or(*vs))
+                for k, vs in by.items()}
         return got
 
     def final(self, s: int) -> z3.BoolRef:
@@ -295,16 +300,14 @@ class Encoding:
         return v
 
     # -- per robot ----------------------------------------------------------------------
-    def link(self, u: RobotUnrolling, s: int, into: dict[Local, list[z3.BoolRef]]) -> None:
-        """Step s takes exactly one edge, out of the state it selected; the state of step
-        s + 1 is the target of that edge."""
+    def link(self, u: RobotUnrolling, s: int, outs: dict[Local, list[z3.BoolRef]],
+             into: dict[Local, list[z3.BoolRef]]) -> None:
+        """Step s takes exactly one edge, out of the state it selected (`outs`: the edges
+        of each state with more than one; the others' one edge is their selector); the
+        state of step s + 1 is the target of that edge (`into`)."""
         st, nx = u.steps[s], u.steps[s + 1]
-        outs: dict[Local, list[z3.BoolRef]] = {}
-        for e in st.edges:
-            outs.setdefault(e.src, []).append(e.var)
         for x, vs in outs.items():
-            if len(vs) > 1:
-                self.add(st.sel[x] == fast_or(*vs))
+            self.add(st.sel[x] == fast_or(*vs))
         if len(st.edges) > 1:
             self.add(z3.AtMost(*[e.var for e in st.edges], 1))
         for y, vs in into.items():
@@ -517,19 +520,12 @@ class Encoding:
         """Cells whose occupant can block step s (lane of the next move, or the cell behind),
         for the states with more than one outcome (the others do not read the record)."""
         out: set[int] = set()
-        for x in self._reading(u, s):
+        for x in u.steps[s].reading:
             if x.mode in (INIT, READY, WAITING):
                 out.update(self._lane(u, x))
             elif x.g > 0:
                 out.add(self.f.cell(x.g - 1))
         return out
-
-    def _reading(self, u: RobotUnrolling, s: int) -> set[Local]:
-        """The states of step s whose outcome depends on the scan record."""
-        n: dict[Local, int] = {}
-        for e in u.steps[s].edges:
-            n[e.src] = n.get(e.src, 0) + 1
-        return {x for x, k in n.items() if k > 1}
 
     def _record(self, u: RobotUnrolling, s: int, v: RobotUnrolling, sigma: z3.ArithRef,
                 near_cells: set[int]) -> dict[int, z3.BoolRef]:
@@ -542,12 +538,7 @@ class Encoding:
         sig_lo, sig_hi = self._sigma_bounds(u, s)
         cands = self._perceived(v, sigma, sig_lo, sig_hi, v.depth,
                                 lambda q: bool(cached[q] & near_cells))
-        out: dict[int, list[z3.BoolRef]] = {}
-        for ind, q in cands:
-            for c, at in v.cells(q, f).items():
-                if c in near_cells:
-                    out.setdefault(c, []).append(fast_and(ind, at))
-        return {c: fast_or(*ts) for c, ts in out.items()}
+        return _at_scan(cands, v.cells, near_cells)
 
     def _decisions(self, u: RobotUnrolling) -> None:
         f = self.f
@@ -556,9 +547,8 @@ class Encoding:
             st, nx = u.steps[s], u.steps[s + 1]
             deciding = [x for x in st.sel if x.mode != FINAL]
             sigma = self._scan(u, s) if deciding else st.t
-            reading = self._reading(u, s)
-            if reading:
-                self._guards(u, s, sigma, reading)
+            if st.reading:
+                self._guards(u, s, sigma)
             # next time, by kind of step (one implication per kind, not per edge)
             groups: dict[str, list[z3.BoolRef]] = {"move": [], "back": [], "scan": [],
                                                    "now": []}
@@ -566,8 +556,6 @@ class Encoding:
                 groups["move" if e.kind == MOVE else "back" if e.kind == BACK
                        else "scan" if e.kind == WAIT or (e.kind == REPLAN and f.scan_first)
                        else "now"].append(e.var)
-            if groups["move"] or groups["back"]:
-                assert st.arr is not None
             if f.scan_first and groups["move"]:
                 assert st.arr is not None
                 lo, hi = self._t_bounds(u, s + 1)
@@ -577,14 +565,14 @@ class Encoding:
             elif groups["move"]:
                 groups["back"] += groups["move"]
             if groups["back"]:
+                assert st.arr is not None
                 self.add(z3.Implies(fast_or(*groups["back"]), nx.t == st.arr))
             if groups["scan"]:
                 self.add(z3.Implies(fast_or(*groups["scan"]), nx.t == sigma + f.rate))
             if groups["now"]:
                 self.add(z3.Implies(fast_or(*groups["now"]), nx.t == st.t))
 
-    def _guards(self, u: RobotUnrolling, s: int, sigma: z3.ArithRef,
-                reading: set[Local]) -> None:
+    def _guards(self, u: RobotUnrolling, s: int, sigma: z3.ArithRef) -> None:
         """The record decides the edge of every state with more than one outcome: a move
         (back step) iff no robot is recorded in its lane (the cell behind)."""
         f = self.f
@@ -597,18 +585,13 @@ class Encoding:
         if recorded:
             sig_lo, sig_hi = self._sigma_bounds(u, s)
             # the robot's own perceived cell and heading at sigma, one Boolean each
-            by_cell: dict[int, list[z3.BoolRef]] = {}
-            for ind, q in self._perceived(u, sigma, sig_lo, sig_hi, s, lambda q: True):
-                for c, at in u.cells(q, f).items():
-                    by_cell.setdefault(c, []).append(fast_and(ind, at))
-            by_head: dict[int, list[z3.BoolRef]] = {}
-            for ind, q in self._perceived(u, sigma, sig_lo, sig_hi, s, lambda q: True,
-                                          head=True):
-                for h, at in u.heads(q).items():
-                    by_head.setdefault(h, []).append(fast_and(ind, at))
-            own = [(c % f.width, c // f.width, self.define("own", fast_or(*ts)))
-                   for c, ts in by_cell.items()]
-            heads = [(h, self.define("head", fast_or(*ts))) for h, ts in by_head.items()]
+            by_cell = _at_scan(self._perceived(u, sigma, sig_lo, sig_hi, s, lambda q: True),
+                               u.cells)
+            by_head = _at_scan(self._perceived(u, sigma, sig_lo, sig_hi, s, lambda q: True,
+                                               head=True), u.heads)
+            own = [(c % f.width, c // f.width, self.define("own", v))
+                   for c, v in by_cell.items()]
+            heads = [(h, self.define("head", v)) for h, v in by_head.items()]
             for c, rec in recorded.items():
                 cx, cy = c % f.width, c // f.width
                 terms = []
@@ -624,7 +607,7 @@ class Encoding:
 
         for e in st.edges:
             x = e.src
-            if x not in reading:
+            if x not in st.reading:
                 continue
             if x.mode in (INIT, READY, WAITING):
                 blocked = any_seen(self._lane(u, x))
@@ -933,6 +916,20 @@ class Encoding:
 
 
 T = TypeVar("T")
+
+
+def _at_scan(cands: list[tuple[z3.BoolRef, int]],
+             table: Callable[[int], dict[int, z3.BoolRef]],
+             keep: set[int] | None = None) -> dict[int, z3.BoolRef]:
+    """Per value (a cell, a heading; only those in `keep` if given): what a scan
+    perceives has it — some candidate step's indicator (`Encoding._perceived`) and the
+    state after that step having it (`table`, e.g. RobotUnrolling.cells)."""
+    out: dict[int, list[z3.BoolRef]] = {}
+    for ind, q in cands:
+        for k, at in table(q).items():
+            if keep is None or k in keep:
+                out.setdefault(k, []).append(fast_and(ind, at))
+    return {k: fast_or(*ts) for k, ts in out.items()}
 
 
 def _meets(lo_t: z3.ArithRef, cs: z3.ArithRef, ends: tuple[z3.ArithRef, ...], wlo: int,
