@@ -2,15 +2,19 @@
 
 * explicit — exhaustive enumeration of the choice tree; exact, and the fastest
   where choices are few. It decides deterministic scenarios and small ones.
-* z3 — Z3 with symbolic time (tamodel.engines.timestamps): every robot unrolled along
-  its own decisions with integer timestamps, scan phases and jitter as solver
-  variables, deepened until every run is covered to the horizon ("holds" is then
-  complete for it). Where the timing is fixed (one phase, no jitter) the older
-  instant-by-instant unrolling (tamodel.engines.bmc) folds the one timeline into
-  constants and is faster (docs/performance.md), so `z3` runs it first on such models
-  with half the budget and the timestamp engine on what it leaves open; with symbolic
-  timing only the timestamp engine runs. no_livelock is proved from the robots'
-  acyclic control graphs, never by a lasso search.
+* z3 — Z3 with symbolic time, scan phases and jitter as solver variables. First over
+  each robot's timed control graph (tamodel.engines.paths: one path per robot, one
+  node per controller state, violations asked up to doubling cuts, complete at the
+  horizon); when the graphs grow too wide (their per-state time spans merge every
+  path), the step unrolling (tamodel.engines.timestamps: every robot unrolled along its
+  own decisions, deepened until every run is covered to the horizon) takes over for
+  what is open. "holds" is complete for the horizon either way. Where the timing is
+  fixed (one phase, no jitter) the older instant-by-instant unrolling
+  (tamodel.engines.bmc) folds the one timeline into constants and is faster where the
+  fleet is not congested (docs/performance.md), so `z3` runs it first on such models
+  with a quarter of the budget and the symbolic-time engines on what it leaves open.
+  no_livelock is proved from the robots' acyclic control graphs, never by a lasso
+  search.
 * search — seeded random runs of the interpreter (tamodel.engines.search): it can
   only find violations, never prove.
 
@@ -26,6 +30,7 @@ from collections.abc import Callable, Sequence
 
 from tamodel.engines.bmc import Bmc
 from tamodel.engines.explicit import Explorer, default_max_states
+from tamodel.engines.paths import PathBmc
 from tamodel.engines.results import CheckResult, PropertyVerdict
 from tamodel.engines.robot_facts import robot_facts
 from tamodel.engines.search import RandomSearch
@@ -79,7 +84,7 @@ def check(model: Model, properties: Sequence[str], engine: str = "auto",
     open_props = [p for p, v in result.properties.items() if v.verdict == "unknown"]
     left = timeout - (time.monotonic() - started)
     if open_props and left > 0.5:
-        proof = TimestampBmc(model, open_props, horizon, say).check_until(depth, left)
+        proof = symbolic_time(model, open_props, horizon, say, depth, left)
         for p in open_props:
             v = proof.properties[p]
             if v.verdict != "unknown":
@@ -90,6 +95,29 @@ def check(model: Model, properties: Sequence[str], engine: str = "auto",
                     f"enumerate, and z3 with symbolic time did not finish ({v.detail})")
         result.engine = "search+z3"
     return result
+
+
+def symbolic_time(model: Model, properties: Sequence[str], horizon: int,
+                  say: Callable[[str], None], depth: int | None, timeout: float
+                  ) -> CheckResult:
+    """The path engine, then the step unrolling on what it left open as too wide.
+
+    Measured (docs/performance.md): the paths decide random-32-32-10-n4 in 4 s (the
+    steps: 86 s) and the differential seeds in 11 s (25 s); thesis-follow-noisy's
+    graphs reach 21,000 states by 8.7 s, where the steps prove it in 6 s."""
+    started = time.monotonic()
+    first = PathBmc(model, properties, horizon, say).check_until(depth, timeout)
+    open_props = [p for p in properties if first.properties[p].verdict == "unknown"]
+    left = timeout - (time.monotonic() - started)
+    if first.stopped != "too wide" or not open_props or left <= 0.5:
+        return first
+    second = TimestampBmc(model, open_props, horizon, say).check_until(depth, left)
+    verdicts = {p: second.properties[p] if p in open_props else first.properties[p]
+                for p in properties}
+    return CheckResult(verdicts, second.depth, horizon, second.covered, "z3",
+                       first.solver_calls + second.solver_calls,
+                       first.solver_s + second.solver_s, time.monotonic() - started,
+                       second.stopped, {"paths": first.stats, "timestamps": second.stats})
 
 
 def _symbolic_timing(model: Model) -> bool:
@@ -104,7 +132,7 @@ def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | No
     started = time.monotonic()
     if _symbolic_timing(model) or properties == ["no_livelock"]:
         say(f"z3 with symbolic time (per-robot timestamps) up to {horizon} ms")
-        return TimestampBmc(model, properties, horizon, say).check_until(depth, timeout)
+        return symbolic_time(model, properties, horizon, say, depth, timeout)
     say(f"z3 BMC up to {horizon} ms (fixed timing: the instant unrolling first)")
     bounded = [p for p in properties if p != "no_livelock"]
     # a quarter of the budget, at most 15 s: where the instant unrolling wins it is done in
@@ -117,7 +145,7 @@ def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | No
         return first
     left = max(0.5, timeout - (time.monotonic() - started))
     say("z3 with symbolic time (per-robot timestamps) for " + ", ".join(open_props))
-    second = TimestampBmc(model, open_props, horizon, say).check_until(depth, left)
+    second = symbolic_time(model, open_props, horizon, say, depth, left)
     verdicts = {p: second.properties[p] if p in open_props else first.properties[p]
                 for p in properties}
     return CheckResult(verdicts, max(first.depth, second.depth), horizon,

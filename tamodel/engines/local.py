@@ -304,32 +304,38 @@ def _span_step(f: FleetFacts, r: RobotFacts, span: dict[Local, tuple[int, int, i
     implied by the step semantics, never assumed. With fixed phases and no jitter a
     state's span is exact per path, so pruning by them is sharp.
     """
-    rate, jit = f.rate, f.jitter
     nxt: dict[Local, tuple[int, int, int]] = {}
     for s, (lo, hi, since) in span.items():
         frozen = cut is not None and lo > cut
         for kind, t, _b in successors(f, r, s, others, gate.get(s.g, (True, True)), frozen):
-            if kind == MOVE:
-                turn = r.turn[rotation(s.head, f.rdir[s.g])]
-                cross = r.cross[f.rdir[s.g] % 2]
-                dlo, dhi = turn + cross - jit, turn + cross + jit
-                if f.scan_first:
-                    dhi += rate - 1
-            elif kind == BACK:
-                cross = r.cross[f.rdir[s.g - 1] % 2]
-                dlo, dhi = cross - jit, cross + jit
-            elif kind == WAIT:
-                dlo, dhi = (rate, rate) if s.mode == WAITING else (1, rate)
-            elif kind == REPLAN and f.scan_first:
-                dlo, dhi = 1, rate
-            else:
-                dlo, dhi = 0, 0
+            cand = _step_span(f, r, s, kind, lo, hi, since)
             old = nxt.get(t)
-            # a move's arrival is at least lo + dlo (scan_first only delays the step)
-            cand = (lo + dlo, hi + dhi, lo + dlo if kind in (MOVE, BACK) else since)
             nxt[t] = cand if old is None else (min(old[0], cand[0]), max(old[1], cand[1]),
                                                min(old[2], cand[2]))
     return nxt
+
+
+def _step_span(f: FleetFacts, r: RobotFacts, s: Local, kind: int, lo: int, hi: int,
+               since: int) -> tuple[int, int, int]:
+    """The span of the state a step of `kind` from s (span lo, hi, since) leads to."""
+    rate, jit = f.rate, f.jitter
+    if kind == MOVE:
+        turn = r.turn[rotation(s.head, f.rdir[s.g])]
+        cross = r.cross[f.rdir[s.g] % 2]
+        dlo, dhi = turn + cross - jit, turn + cross + jit
+        if f.scan_first:
+            dhi += rate - 1
+    elif kind == BACK:
+        cross = r.cross[f.rdir[s.g - 1] % 2]
+        dlo, dhi = cross - jit, cross + jit
+    elif kind == WAIT:
+        dlo, dhi = (rate, rate) if s.mode == WAITING else (1, rate)
+    elif kind == REPLAN and f.scan_first:
+        dlo, dhi = 1, rate
+    else:
+        dlo, dhi = 0, 0
+    # a move's arrival is at least lo + dlo (scan_first only delays the step)
+    return (lo + dlo, hi + dhi, lo + dlo if kind in (MOVE, BACK) else since)
 
 
 def _longest(f: FleetFacts, r: RobotFacts, s0: Local, others: frozenset[int],
@@ -370,3 +376,177 @@ def _longest(f: FleetFacts, r: RobotFacts, s0: Local, others: frozenset[int],
         best[t] = 0
         stack.append((t, succ(t)))
     return True, memo[s0]
+
+
+# -- the timed control graph (each state once, not once per step) ------------------------
+def rank(x: Local) -> tuple[int, int, int, int]:
+    """A key that every step of the controller increases (`successors`): a move advances
+    the route position, a wait the wait count, a recover enters BACKING, a back step the
+    back count, a replan the replan count, DONE and STUCK are final. Exploring states in
+    this order meets every predecessor of a state before the state itself, so each
+    state's time span is complete when it is expanded; `explore_graph` checks the key
+    grows on every edge (which also proves the graph acyclic)."""
+    if x.mode == FINAL:
+        return (x.replans, 2, 0, 0)
+    if x.mode == BACKING:
+        return (x.replans, 1, x.backed, 0)
+    return (x.replans, 0, x.g, x.waits if x.mode == WAITING else -1)
+
+
+@dataclass
+class Graph:
+    """One robot's control graph up to `cut`: every state some run can reach, each once.
+
+    `span[x]` = (earliest, latest decision time, earliest arrival at its cell) over every
+    path to x; `out[x]` its steps (kind, next state, choice), empty for a final state and
+    for a frozen one (earliest decision after `cut`: it stays, as in `successors`);
+    `order` is topological (by `rank`). Where the step layers (`explore`) hold a state
+    once per step index it can occur at, the graph holds it once: measured on
+    thesis-nonworking-noisy cut at 5 s, 4,316 states against 61,463 (state, step)
+    pairs."""
+
+    span: dict[Local, tuple[int, int, int]]
+    out: dict[Local, list[tuple[int, Local, int]]]
+    order: list[Local]
+    cut: int | None
+    s0: Local
+
+    def frozen(self, x: Local) -> bool:
+        return x.mode != FINAL and not self.out[x]
+
+
+class TooWide(Exception):
+    """A timed graph grew past its state limit."""
+
+
+def explore_graph(f: FleetFacts, r: RobotFacts, occupancy: Occupancy | None = None,
+                  cut: int | None = None, deadline: float | None = None,
+                  limit: int | None = None) -> Graph:
+    """The timed control graph of robot r: states expanded in `rank` order, each with
+    its complete time span (`_step_span`); with `occupancy`, a record can block (the
+    cell behind be occupied) only when another robot can be perceived there during the
+    state's scan window (as `explore` does per layer)."""
+    import heapq
+
+    s0 = Local(INIT, r.start_g, r.start_g, r.head0)
+    others = others_cells(f, r)
+    span = {s0: _span0(f, r, {s0})[s0]}
+    out: dict[Local, list[tuple[int, Local, int]]] = {}
+    order: list[Local] = []
+    heap = [(rank(s0), s0)]
+    lanes: dict[int, list[int]] = {}
+    n = 0
+    while heap:
+        n += 1
+        if deadline is not None and n % 2048 == 0 and time.monotonic() > deadline:
+            raise OutOfTime
+        key, x = heapq.heappop(heap)
+        order.append(x)
+        if limit is not None and len(order) > limit:
+            raise TooWide(f"robot {r.id}: more than {limit} states up to {cut} ms")
+        lo, hi, since = span[x]
+        gate = (True, True)
+        if occupancy is not None and x.mode in (INIT, READY, WAITING, BACKING):
+            lane = lanes.get(x.g)
+            if lane is None:
+                cx, cy = f.rx[x.g], f.ry[x.g]
+                lane = lanes[x.g] = [
+                    (cy + dy) * f.width + cx + dx for dx, dy in r.lanes[f.rdir[x.g]]
+                    if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height]
+            # a decision after the cut may take any edge (the encoding does not read its
+            # record), so only the scans up to the cut matter here
+            window = (lo - f.rate, hi if cut is None else min(hi, cut))
+            gate = (occupancy.seen(r.id, lane, *window),
+                    x.g == 0 or occupancy.seen(r.id, [f.cell(x.g - 1)], *window))
+        frozen = cut is not None and lo > cut
+        steps = [] if x.mode == FINAL or frozen else list(
+            successors(f, r, x, others, gate))
+        out[x] = steps
+        for kind, y, _b in steps:
+            if rank(y) <= key:
+                raise ValueError(f"robot {r.id}: a {KIND_NAMES[kind]} step does not "
+                                 "advance the controller (the graph may have a cycle)")
+            cand = _step_span(f, r, x, kind, lo, hi, since)
+            old = span.get(y)
+            if old is None:
+                span[y] = cand
+                heapq.heappush(heap, (rank(y), y))
+            else:
+                span[y] = (min(old[0], cand[0]), max(old[1], cand[1]), min(old[2], cand[2]))
+    return Graph(span, out, order, cut, s0)
+
+
+def graph_occupancy(f: FleetFacts, graphs: dict[str, Graph], tail: bool = False
+                    ) -> Occupancy:
+    """`Occupancy` from the robots' timed graphs, right for every time up to their cut:
+    a graph holds every state whose decision can come by its cut, and a robot is
+    perceived only in its states' cells (from the half event into the cell to the half
+    event out; a final or frozen state until forever). With `tail` (for a later, larger
+    cut) a robot may also be anywhere in its route tree after the cut (from a turn and
+    half a crossing before it)."""
+    occ = Occupancy.__new__(Occupancy)
+    occ.where = {}
+    for r in f.robots:
+        g = graphs[r.id]
+        pad_in = (max(r.cross) + f.jitter) // 2 + 1
+        pad = max(r.turn) + (max(r.cross) + f.jitter + 1) // 2 + 1
+        raw: dict[int, list[tuple[int, int]]] = {}
+        for x, (_lo, hi, since) in g.span.items():
+            end = INF if not g.out[x] else hi + pad
+            raw.setdefault(f.cell(x.g), []).append((since - pad_in, end))
+        if tail and g.cut is not None:
+            for b in f.collision.bodies:
+                if b.robot == r.id:
+                    for cx, cy in b.cells:
+                        raw.setdefault(cy * f.width + cx, []).append((g.cut - pad, INF))
+        occ.where[r.id] = {c: _merge(iv) for c, iv in raw.items()}
+    return occ
+
+
+def explore_graphs(f: FleetFacts, cut: int | None, deadline: float | None = None,
+                   rounds: int = 6, start: dict[str, Graph] | None = None,
+                   limit: int | None = None) -> dict[str, Graph]:
+    """Every robot's timed graph, refined by when the others can be where: the fleet
+    fixpoint of `explore_fleet`, on graphs. Round 0 lets a record block wherever another
+    robot's route tree reaches the lane, or, with `start` (the graphs of an earlier,
+    smaller cut), wherever those say another robot can be perceived then; each later
+    round only where another robot's previous graph can be perceived then. Every round
+    over-approximates every run up to `cut`, so any round is sound. Round 0 without
+    `start` is the costly one (every gate open: random-32-32-10-n4 at the horizon, 8 s
+    for a fixpoint of 237 states), so callers grow the cut in steps (`graphs_up_to`)."""
+    occ0 = None if start is None else graph_occupancy(f, start, tail=True)
+    graphs = {r.id: explore_graph(f, r, occ0, cut, deadline, limit) for r in f.robots}
+    best = graphs
+    for _ in range(rounds):
+        occ = graph_occupancy(f, graphs)
+        nxt = {r.id: explore_graph(f, r, occ, cut, deadline, limit) for r in f.robots}
+        same = all(nxt[k].out == graphs[k].out for k in graphs)
+        graphs = nxt
+        if _size(graphs) < _size(best):
+            best = graphs
+        if same:
+            break
+    # every round is sound, and rounds need not shrink: a state frozen in a tighter
+    # round stands forever in the occupancy (measured on thesis-follow-noisy at 7.7 s:
+    # 6,394 and 8,452 states alternating), so the smallest round is kept
+    return best
+
+
+def _size(graphs: dict[str, Graph]) -> int:
+    return sum(len(g.order) for g in graphs.values())
+
+
+def graphs_up_to(f: FleetFacts, cut: int, step: int, deadline: float | None = None,
+                 start: dict[str, Graph] | None = None, limit: int | None = None
+                 ) -> dict[str, Graph]:
+    """`explore_graphs` at cut, reached through cuts `step` apart, each fixpoint starting
+    from the one before (sound: see `graph_occupancy`); TooWide past `limit` states of
+    one robot in any round."""
+    graphs = start
+    c = step if start is None else min(cut, max(g.cut or 0 for g in start.values()) + step)
+    while True:
+        c = min(c, cut)
+        graphs = explore_graphs(f, c, deadline, start=graphs, limit=limit)
+        if c >= cut:
+            return graphs
+        c += step

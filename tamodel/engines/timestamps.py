@@ -45,7 +45,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import TypeVar
+from typing import Protocol, TypeVar
 
 import z3
 
@@ -918,6 +918,21 @@ class Encoding:
 T = TypeVar("T")
 
 
+def livelock_verdict(f: FleetFacts, deadline: float | None) -> PropertyVerdict:
+    """no_livelock from the robots' control graphs: acyclic means no cycle exists."""
+    graphs = {r.id: explore(f, r, 0, graph=True, deadline=deadline) for r in f.robots}
+    cyclic = [rid for rid, lay in graphs.items() if not lay.acyclic]
+    if cyclic:
+        return PropertyVerdict(
+            "no_livelock", "unknown", None, "", detail="the control graph of "
+            + ", ".join(cyclic) + " has a cycle: the timestamp engine cannot decide it")
+    return PropertyVerdict(
+        "no_livelock", "proved", None, "forever",
+        detail="every robot's control graph is acyclic (longest run "
+        f"{max(lay.longest for lay in graphs.values())} decisions), so every run ends "
+        "with every robot DONE or STUCK and nothing due: no cycle exists")
+
+
 def _at_scan(cands: list[tuple[z3.BoolRef, int]],
              table: Callable[[int], dict[int, z3.BoolRef]],
              keep: set[int] | None = None) -> dict[int, z3.BoolRef]:
@@ -964,6 +979,13 @@ def _around(index: dict[tuple[int, int], list[T]], p: tuple[int, int], r: int
             yield from index.get((p[0] + dx, p[1] + dy), ())
 
 
+class Crossing(Protocol):
+    """What a collision candidate reads of a crossing: its duration term."""
+
+    @property
+    def tc(self) -> z3.ArithRef | None: ...
+
+
 @dataclass
 class Hit:
     """One collision candidate of the no_collision term, as the exact re-test needs it."""
@@ -974,12 +996,12 @@ class Hit:
     v: tuple[int, int] | None  # None: the other robot stands still
     e: tuple[int, int]
     d2: object
-    a: tuple[Step, int]  # the crossing step and its base duration
-    b: tuple[Step, int] | None
+    a: tuple[Crossing, int]  # the crossing (a step, a move) and its base duration
+    b: tuple[Crossing, int] | None
     delta: z3.ArithRef | None
     clocks: tuple[z3.ArithRef, z3.ArithRef] | None = None  # (c0, c1) past a standing robot
 
-    def sides(self) -> list[tuple[Step, int]]:
+    def sides(self) -> list[tuple[Crossing, int]]:
         return [self.a] if self.b is None else [self.a, self.b]
 
     def durations(self, val: Callable[[z3.ArithRef], int]) -> tuple[int, ...]:
@@ -1168,19 +1190,7 @@ class TimestampBmc:
             open_props.remove(q.name)
 
     def _livelock(self, deadline: float | None) -> PropertyVerdict:
-        """no_livelock from the robots' control graphs: acyclic means no cycle exists."""
-        graphs = {r.id: explore(self.facts, r, 0, graph=True, deadline=deadline)
-                  for r in self.facts.robots}
-        cyclic = [rid for rid, lay in graphs.items() if not lay.acyclic]
-        if cyclic:
-            return PropertyVerdict(
-                "no_livelock", "unknown", None, "", detail="the control graph of "
-                + ", ".join(cyclic) + " has a cycle: the timestamp engine cannot decide it")
-        return PropertyVerdict(
-            "no_livelock", "proved", None, "forever",
-            detail="every robot's control graph is acyclic (longest run "
-            f"{max(lay.longest for lay in graphs.values())} decisions), so every run ends "
-            "with every robot DONE or STUCK and nothing due: no cycle exists")
+        return livelock_verdict(self.facts, deadline)
 
     def _start_depth(self, r: RobotFacts) -> int:
         f = self.facts
