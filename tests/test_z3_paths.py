@@ -1,0 +1,119 @@
+"""The path engine (tamodel.engines.paths) against the explicit engine, and its graphs.
+
+The path engine encodes one path per robot through its timed control graph, one node
+per controller state. These tests compare its verdicts with exhaustive enumeration on
+seeded random small scenarios (symbolic and fixed timing), check that the time-aware
+graphs drop blocking that cannot happen and keep blocking that does, that violations
+come from a cut before the horizon and replay, and that a graph past its state limit
+stops the engine as "too wide" (the dispatcher then runs the step unrolling).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from test_z3_timestamps import PROPS, load, random_doc, room  # noqa: F401  (room: fixture)
+
+from tamodel.engines.dispatch import check
+from tamodel.engines.local import FINAL, WAITING, graphs_up_to, rank
+from tamodel.engines.paths import PathBmc
+from tamodel.engines.robot_facts import robot_facts
+from tamodel.errors import InputError
+from tamodel.scenario_loader import load_scenario
+from tamodel.system import build_system
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def scenario(name: str) -> Any:
+    return build_system(load_scenario(ROOT / "scenarios" / f"{name}.yaml")).model
+
+
+def agree(model: Any, doc: dict[str, Any], budget: float) -> int:
+    """Both engines on every property; the number of verdicts both decided."""
+    explicit = check(model, PROPS, "explicit", timeout=30)
+    paths = PathBmc(model, PROPS).check_until(None, budget)
+    compared = 0
+    for p in PROPS:
+        e, z = explicit.properties[p].verdict, paths.properties[p].verdict
+        if e != "unknown" and z != "unknown":
+            compared += 1
+            assert z == e or {z, e} == {"holds", "proved"}, (p, z, e, doc)
+        if z == "violated":  # replayed by the interpreter inside the engine
+            run = paths.properties[p].run
+            assert run is not None and any(v.property == p for v in run.violations)
+    return compared
+
+
+# symbolic timing (phase any and/or jitter): seeds whose explicit side is cheap; the
+# step unrolling's differential (test_z3_timestamps) covers the other seeds
+@pytest.mark.parametrize("seed", [0, 1, 5, 8, 14, 15, 17, 19, 39, 44, 47, 52])
+def test_paths_equal_explicit(seed: int, room: Path, tmp_path: Path) -> None:  # noqa: F811
+    doc = random_doc(seed, room / "room.yaml")
+    try:
+        model = load(doc, tmp_path).model
+    except InputError:
+        pytest.skip("invalid draw")
+    assert agree(model, doc, 8) >= 4
+
+
+@pytest.mark.parametrize("seed", [101, 104, 106, 108])
+def test_fixed_timing_paths_equal_explicit(seed: int, room: Path, tmp_path: Path  # noqa: F811
+                                           ) -> None:
+    doc = random_doc(seed, room / "room.yaml")
+    doc["laser"]["phase"] = (seed * 37) % 140
+    doc["timing"]["jitter"] = 0
+    doc["recovery"]["backoff_steps"] = [1, 2]
+    try:
+        model = load(doc, tmp_path).model
+    except InputError:
+        pytest.skip("invalid draw")
+    assert agree(model, doc, 15) >= 4
+
+
+def test_graphs_hold_each_state_once_and_drop_blocking_that_cannot_happen() -> None:
+    """random-32-32-10-n4 to its horizon: r1 and r4 never have another robot in a lane
+    while they decide, so their graphs are one path each; every step advances `rank`;
+    and the whole fleet is a few hundred states (the step unrolling needed 257,903
+    constraints for it)."""
+    model = scenario("random-32-32-10-n4")
+    facts = robot_facts(model)
+    graphs = graphs_up_to(facts, model.horizon, 4 * facts.rate)  # as the engine grows them
+    for r in facts.robots:
+        g = graphs[r.id]
+        assert len(g.order) == len(set(g.order)) == len(g.span)
+        for x in g.order:
+            assert all(rank(y) > rank(x) for _k, y, _b in g.out[x])
+        if r.id in ("r1", "r4"):
+            assert all(len(g.out[x]) <= 1 for x in g.order), r.id
+            assert g.order[-1].mode == FINAL
+    assert sum(len(g.order) for g in graphs.values()) < 1000
+
+
+def test_graphs_keep_blocking_that_happens() -> None:
+    """corridor-headon: the robots meet head-on and wait for each other."""
+    model = scenario("corridor-headon")
+    facts = robot_facts(model)
+    graphs = graphs_up_to(facts, model.horizon, 4 * facts.rate)
+    for r in facts.robots:
+        assert any(x.mode == WAITING for x in graphs[r.id].order), r.id
+
+
+def test_a_collision_is_found_at_a_cut_before_the_horizon() -> None:
+    """small-merge-any (phase any): the merge collides early, so a cut formula finds it;
+    the trace replays (inside the engine) and shows the collision before the cut."""
+    model = scenario("small-merge-any")
+    result = PathBmc(model, ["no_collision"]).check_until(None, 60)
+    v = result.properties["no_collision"]
+    assert v.verdict == "violated" and v.run is not None
+    assert result.stats["cut"] < model.horizon
+    assert v.time_ms is not None and v.time_ms <= result.stats["cut"] + 1000
+
+
+def test_a_graph_past_its_limit_stops_the_engine_as_too_wide() -> None:
+    model = scenario("small-merge-any")
+    result = PathBmc(model, ["no_stuck"], max_states=3).check_until(None, 30)
+    assert result.stopped == "too wide"
+    assert result.properties["no_stuck"].verdict == "unknown"
