@@ -100,13 +100,16 @@ def check(model: Model, properties: Sequence[str], engine: str = "auto",
 def symbolic_time(model: Model, properties: Sequence[str], horizon: int,
                   say: Callable[[str], None], depth: int | None, timeout: float
                   ) -> CheckResult:
-    """The path engine, then the step unrolling on what it left open as too wide.
+    """The path engine, then the step unrolling on what it left open as too wide (with
+    `depth`, the step unrolling alone: a depth bound is its notion, the paths have none).
 
     Measured (docs/performance.md): the paths decide random-32-32-10-n4 in 4 s (the
     steps: 86 s) and the differential seeds in 11 s (25 s); thesis-follow-noisy's
     graphs reach 21,000 states by 8.7 s, where the steps prove it in 6 s."""
     started = time.monotonic()
-    first = PathBmc(model, properties, horizon, say).check_until(depth, timeout)
+    if depth is not None:  # a depth bound is the step unrolling's (the paths have none)
+        return TimestampBmc(model, properties, horizon, say).check_until(depth, timeout)
+    first = PathBmc(model, properties, horizon, say).check_until(None, timeout)
     open_props = [p for p in properties if first.properties[p].verdict == "unknown"]
     left = timeout - (time.monotonic() - started)
     if first.stopped != "too wide" or not open_props or left <= 0.5:

@@ -27,8 +27,8 @@ PS <= sigma < PE. Moves are variables per (replan level, kind, from, to), each m
 most once per run (`_move_key`), so no_collision pairs moves, not steps.
 
 Violations first (`PathBmc.check_until`): the graphs are explored up to a cut that
-doubles from an eighth of the horizon; a model of a cut formula is a real run up to the
-cut and replays; at the horizon an unsat answer proves the property for it.
+grows from 16 scan periods by half each time; a model of a cut formula is a real run up
+to the cut and replays; at the horizon an unsat answer proves the property for it.
 """
 
 from __future__ import annotations
@@ -636,6 +636,8 @@ class PathBmc:
         self.max_states = max_states
 
     def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
+        """Verdicts up to the horizon; `bound` is ignored (a path has no depth: the
+        dispatcher sends depth-bounded checks to the step unrolling)."""
         t0 = time.monotonic()
         deadline = t0 + timeout if timeout else None
         verdicts: dict[str, PropertyVerdict] = {}
@@ -650,7 +652,11 @@ class PathBmc:
         # graphs grown in steps of a few scan periods: each fixpoint starts from the last
         # (`graphs_up_to`), whose round 0 then opens the gates of one step only
         step = max(1, min(self.horizon // 16, 4 * self.facts.rate))
-        cut = max(step, self.horizon // 8)
+        # the first cut a few scan periods in, then growing by half: a formula's solving
+        # time grows fast with its cut (thesis-working-noisy: 2,933 states at 7.3 s, its
+        # no_collision query unknown after 80 s), and collisions come early (2.4 s and
+        # 3.9 s into the noisy thesis runs)
+        cut = 16 * self.facts.rate
         graphs: dict[str, Graph] | None = None
         stats: dict[str, object] = {}
         covered = False
@@ -697,7 +703,7 @@ class PathBmc:
             if final:
                 covered = True
                 break
-            cut *= 2
+            cut = max(cut + step, cut * 3 // 2)
         for name in self.props:
             if name in verdicts:
                 continue
