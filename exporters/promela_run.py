@@ -13,10 +13,20 @@ pan's default 1024 bytes; `-DCOLLAPSE` (state compression) when it exceeds 256 b
 `-DMEMLIM` always, so a search ends with "out of memory" instead of swapping;
 `-DBITSTATE` only on request (a partial search: "no violation found" is then
 `unknown`, a violation is still real, since it is replayed).
+
+Compiling pan is most of a small check's time (0.5-1 s of gcc against milliseconds of
+search). With TAMODEL_PAN_CACHE set to a directory, a compiled pan is kept there under
+the SHA-256 of everything gcc reads (the files spin -a wrote, the command line, the
+compiler's path and version) and reused when all of it is the same: the same input to
+the same compiler, so the same verifier. The test suite sets it (tests/conftest.py);
+unset, every check compiles.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import os
 import re
 import shutil
 import subprocess
@@ -35,6 +45,8 @@ MAX_DEPTH = 300_000  # pan -m: steps on one path (an instant is a few dozen step
 HASH_BITS = 20  # pan -w: 2^20 hash slots (8 MB); a fuller table is slower, never wrong
 CC_OPT = "-O1"  # gcc -O1 compiles in a third of -O2's time; pan is nearly as fast
 SAFETY = ("no_collision", "in_free_space", "no_stuck", "all_reach")
+PAN_CACHE_ENV = "TAMODEL_PAN_CACHE"
+PAN_CACHE_KEEP = 400  # compiled verifiers kept (about 250 KB each); the oldest go first
 
 
 class ToolMissing(Exception):
@@ -97,8 +109,47 @@ def build_pan(pm: PromelaModel, workdir: Path, unbounded: bool, bitstate: bool,
     cmd = [spin] + (["-DUNBOUNDED"] if unbounded else []) + ["-a", "model.pml"]
     _run(cmd, workdir, timeout, "spin -a")
     flags = compile_flags(pm, unbounded, bitstate)
-    _run([gcc, cc_opt, "-w", *flags, "-o", "pan", "pan.c"], workdir, timeout, "gcc")
+    _compile([gcc, cc_opt, "-w", *flags, "-o", "pan", "pan.c"], workdir, timeout)
     return workdir / "pan", [cc_opt, *flags]
+
+
+@functools.cache
+def _compiler_identity(gcc: str) -> str:
+    """The compiler's resolved path and full version: part of a cached verifier's key."""
+    done = subprocess.run([gcc, "-dumpfullversion", "-dumpmachine"], capture_output=True,
+                          text=True, check=False)
+    return f"{os.path.realpath(gcc)}\n{done.stdout}"
+
+
+def _compile(cmd: list[str], workdir: Path, timeout: float) -> None:
+    """gcc, or the verifier compiled before from the same input (TAMODEL_PAN_CACHE)."""
+    where = os.environ.get(PAN_CACHE_ENV)
+    if not where:
+        _run(cmd, workdir, timeout, "gcc")
+        return
+    key = hashlib.sha256(_compiler_identity(cmd[0]).encode())
+    key.update("\0".join(cmd[1:]).encode())
+    for f in sorted(workdir.iterdir()):  # what spin -a wrote: pan.c and what it includes
+        if f.is_file() and f.name not in ("pan", "model.pml", "model.pml.trail"):
+            key.update(f"\0{f.name}\0".encode())
+            key.update(f.read_bytes())
+    cache = Path(where)
+    hit = cache / key.hexdigest()
+    if hit.is_file():
+        shutil.copy2(hit, workdir / "pan")
+        os.utime(hit)  # recently used: kept by the pruning below
+        return
+    _run(cmd, workdir, timeout, "gcc")
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        part = cache / f".{hit.name}.{os.getpid()}"
+        shutil.copy2(workdir / "pan", part)
+        os.replace(part, hit)  # atomic: a concurrent reader sees all of it or nothing
+        kept = sorted(cache.iterdir(), key=lambda f: f.stat().st_mtime)
+        for old in kept[:-PAN_CACHE_KEEP]:
+            old.unlink(missing_ok=True)
+    except OSError:
+        pass  # a cache that cannot be written costs a compile next time, nothing else
 
 
 def _run(cmd: list[str], cwd: Path, timeout: float, what: str) -> str:

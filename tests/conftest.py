@@ -21,11 +21,22 @@ the tests run, never what they check.
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
-import pytest
+# (c) Bytecode: with PYTHONDONTWRITEBYTECODE set (as in the development shells here),
+# every worker recompiled every tamodel module and re-ran pytest's assertion rewriting
+# of every test module on every run: 2.6 s of the 4.2 s collection per process. The
+# suite writes bytecode as Python does by default, into the __pycache__ folders that
+# .gitignore already ignores (before tamodel is imported below; test modules are
+# imported after this file). Reading cached bytecode never changes what runs.
+sys.dont_write_bytecode = False
 
-import tamodel.system
+import pytest  # noqa: E402
+
+import tamodel.system  # noqa: E402
+from exporters.promela_run import PAN_CACHE_ENV  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNDLED = frozenset(p.stem for p in (ROOT / "scenarios").glob("*.yaml"))
@@ -54,6 +65,15 @@ SLOW_FIRST = (
     "tests/test_cli.py::test_prove_stops_at_the_timeout_inside_one_wide_instant",
 )
 RANK = {name: k for k, name in enumerate(SLOW_FIRST)}
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """(d) Compiled SPIN verifiers are kept in pytest's cache folder between runs, by the
+    SHA-256 of everything gcc reads (exporters/promela_run.py, TAMODEL_PAN_CACHE): gcc
+    was two thirds of tests/test_spin.py. An empty TAMODEL_PAN_CACHE turns it off."""
+    cache = getattr(config, "cache", None)  # absent with -p no:cacheprovider
+    if cache is not None:
+        os.environ.setdefault(PAN_CACHE_ENV, str(cache.mkdir("tamodel-pan")))
 
 
 def scenario_group(item: pytest.Item) -> str | None:

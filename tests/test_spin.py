@@ -3,11 +3,14 @@ counterexamples replay in the interpreter.
 
 Runs the real SPIN (spin -a, gcc, pan); .ci/run installs it. Every small bundled
 scenario that SPIN can enumerate in seconds is checked for all five properties against
-the explicit engine (`tamodel bmc --engine explicit`), and every trace `tamodel spin`
+the explicit engine's verdicts as tests/regression.expect records them (the lines
+`SCENARIO PROPERTY explicit VERDICT`, which tests/test_regression.py checks against
+`tamodel bmc --engine explicit`, the same command), and every trace `tamodel spin`
 writes is re-run by `tamodel simulate --replay`. A seeded differential test compares
 SPIN with the explicit engine on no_collision and no_stuck over 30 random small
 scenarios. pan is compiled with -O0 here (the fastest compile; the verdicts do not
-depend on it).
+depend on it), and kept between runs by its input's digest (TAMODEL_PAN_CACHE,
+tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -62,6 +65,16 @@ def bmc(scenario: Path, props: list[str], out: Path) -> dict[str, Any]:
     return verdicts(r.stdout)
 
 
+def explicit_verdicts(name: str) -> dict[str, str]:
+    """The explicit engine's verdicts of a bundled scenario, from tests/regression.expect."""
+    out: dict[str, str] = {}
+    for line in (ROOT / "tests" / "regression.expect").read_text().splitlines():
+        parts = line.split("#", 1)[0].split()
+        if len(parts) == 4 and parts[0] == name and parts[2] == "explicit":
+            out[parts[1]] = parts[3]
+    return out
+
+
 # the SPIN results of the SMALL runs, by scenario, for the tests below that read them
 # (the same worker runs them: the scenario's xdist group); one compile and search less
 TRAILS: dict[str, dict[str, Any]] = {}
@@ -70,10 +83,11 @@ TRAILS: dict[str, dict[str, Any]] = {}
 @pytest.mark.parametrize("name", SMALL)
 def test_spin_verdicts_equal_bmc_and_every_trail_replays(name: str, tmp_path: Path) -> None:
     scenario = SCENARIOS / f"{name}.yaml"
-    expected = bmc(scenario, ALL, tmp_path / "bmc")
+    expected = explicit_verdicts(name)
+    assert sorted(expected) == sorted(ALL), expected  # every property has its line
     code, data = spin(scenario, ALL, tmp_path / "spin")
     got = data["properties"]
-    assert {p: got[p]["verdict"] for p in ALL} == {p: expected[p]["verdict"] for p in ALL}
+    assert {p: got[p]["verdict"] for p in ALL} == expected
     assert code == (1 if any(v["verdict"] == "violated" for v in got.values()) else 0)
     assert data["engine"] == "spin" and data["stats"]["states"] > 0
     assert [r["id"] for r in data["robots"]]  # the usual per-robot block
@@ -121,6 +135,45 @@ def test_jitter_tables_too_large_are_refused_with_size_and_hint(tmp_path: Path) 
     assert "small-merge-any.yaml: timing.jitter:" in line
     assert "exact window entries" in line and "lower timing.jitter" in line
     assert not (tmp_path / "m.pml").exists()
+
+
+def test_a_cached_verifier_is_the_one_gcc_builds_from_the_same_input(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """TAMODEL_PAN_CACHE: the same spin -a output and flags reuse the pan compiled
+    before, byte for byte, without gcc; other flags or another model compile anew."""
+    from exporters import promela_run
+    from exporters.promela import export_promela
+    from tamodel.scenario_loader import load_scenario
+    from tamodel.system import build_system
+
+    def model(name: str) -> Any:
+        return build_system(load_scenario(SCENARIOS / f"{name}.yaml")).model
+
+    monkeypatch.setenv(promela_run.PAN_CACHE_ENV, str(tmp_path / "cache"))
+    compiles: list[list[str]] = []
+    real_run = promela_run._run
+
+    def counted(cmd: list[str], cwd: Path, timeout: float, what: str) -> str:
+        if what == "gcc":
+            compiles.append(cmd)
+        return real_run(cmd, cwd, timeout, what)
+
+    monkeypatch.setattr(promela_run, "_run", counted)
+    merge = export_promela(model("small-merge"))
+    first, _ = promela_run.build_pan(merge, tmp_path / "a", False, False, 120, "-O0")
+    again, _ = promela_run.build_pan(merge, tmp_path / "b", False, False, 120, "-O0")
+    assert len(compiles) == 1 and again.read_bytes() == first.read_bytes()
+    assert len(list((tmp_path / "cache").iterdir())) == 1
+    # the cached pan searches like the compiled one
+    assert promela_run.run_pan(again, "no_collision", False, 120).errors == \
+        promela_run.run_pan(first, "no_collision", False, 120).errors == 1
+    promela_run.build_pan(merge, tmp_path / "c", True, False, 120, "-O0")  # -DUNBOUNDED
+    promela_run.build_pan(export_promela(model("small-stale")), tmp_path / "d", False, False,
+                          120, "-O0")
+    assert len(compiles) == 3 and len(list((tmp_path / "cache").iterdir())) == 3
+    monkeypatch.setenv(promela_run.PAN_CACHE_ENV, "")  # empty: off
+    promela_run.build_pan(merge, tmp_path / "e", False, False, 120, "-O0")
+    assert len(compiles) == 4
 
 
 def test_missing_spin_is_one_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -7,6 +7,14 @@ and every z3 counterexample is replayed by the interpreter inside the engine (an
 EngineError otherwise). The scenarios are plain `random.Random(seed)` draws, so a
 failure names its seed.
 
+The explicit side runs first, with a state budget (EXPLICIT_STATES, a count, not a
+clock): a draw whose runs exceed it is replaced, not compared (z3 is not asked; the
+test checks only that what is left unknown says the budget ended it). About one
+draw in eight exceeds it, and those few cost most of the explicit engine's time (one
+took 77,000 states and 13 s); with 12 more draws (66 instead of 54) the test compares
+more verdicts than before, of both kinds, in half the time (docs/performance.md,
+"Session 2026-12-17c").
+
 The seeds are dealt into GROUPS interleaved groups (seed % GROUPS), each an xdist group
 (one worker, in order) with its own tally test after it: each group must reach its
 share of the thresholds (rounded up), so the whole run reaches at least the old
@@ -42,10 +50,13 @@ ROOM = (
 FREE = [(c, len(ROOM) - 1 - r) for r, row in enumerate(ROOM) for c, ch in enumerate(row)
         if ch == "."]
 PROPS = ["no_collision", "in_free_space", "all_reach", "no_stuck", "no_livelock"]
-SEEDS = range(54)
+SEEDS = range(66)
 GROUPS = 3
-# whole-run thresholds: valid draws, compared violated and compared holds/proved verdicts
-MIN_SCENARIOS, MIN_VIOLATED, MIN_HOLDS = 50, 8, 100
+EXPLICIT_STATES = 4000  # the explicit engine's state budget per exploration (--max-states)
+# whole-run thresholds: draws compared (valid, within the budget), compared verdicts,
+# and of them violated and holds/proved (measured: 58 draws, 287 compared, 35 violated,
+# 252 holds; the margin is for z3's 8 s limit on a loaded machine)
+MIN_SCENARIOS, MIN_COMPARED, MIN_VIOLATED, MIN_HOLDS = 54, 250, 18, 210
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +112,8 @@ def load(doc: dict[str, Any], d: Path) -> Any:
 
 
 TALLY: dict[int, dict[str, int]] = {
-    g: {"scenarios": 0, "compared": 0, "violated": 0, "holds": 0} for g in range(GROUPS)}
+    g: {"scenarios": 0, "compared": 0, "violated": 0, "holds": 0, "over_budget": 0}
+    for g in range(GROUPS)}
 
 
 def group(g: int) -> pytest.MarkDecorator:
@@ -117,9 +129,14 @@ def test_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) -> None:
         pytest.skip("invalid draw")
     model = system.model
     assert model.choice_size > 1  # symbolic timing: more than one run
-    explicit = check(model, PROPS, "explicit", timeout=30)
-    z3 = TimestampBmc(model, PROPS).check_until(None, 8)
+    explicit = check(model, PROPS, "explicit", timeout=30, max_states=EXPLICIT_STATES)
     tally = TALLY[seed % GROUPS]
+    if "state budget" in explicit.stopped:  # replaced by the next draws: not compared
+        tally["over_budget"] += 1
+        cut = [v for v in explicit.properties.values() if v.verdict == "unknown"]
+        assert cut and all("state budget" in v.detail for v in cut), explicit.properties
+        return
+    z3 = TimestampBmc(model, PROPS).check_until(None, 8)
     tally["scenarios"] += 1
     for p in PROPS:
         e, z = explicit.properties[p].verdict, z3.properties[p].verdict
@@ -145,6 +162,7 @@ def test_tally(g: int) -> None:
         pytest.skip("run with the differential test")
     print(f"z3 differential group {g}:", tally)  # shown by `pytest -rP`
     assert tally["scenarios"] >= share(MIN_SCENARIOS), tally
+    assert tally["compared"] >= share(MIN_COMPARED), tally
     assert tally["violated"] >= share(MIN_VIOLATED), tally
     assert tally["holds"] >= share(MIN_HOLDS), tally
 
