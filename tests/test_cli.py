@@ -31,6 +31,10 @@ DATA = REPO / "tests" / "data"  # vendored public maps, see tests/data/README.md
 ROS = DATA / "ros"
 MAPF = DATA / "mapf"
 SMALL12 = REPO / "maps" / "small12.yaml"
+# the bundled scenarios by absolute path, as the other test files name them: a model is
+# built once per path and content (tamodel.system.build_system), so the relative
+# "scenarios/..." of the commands below that test paths relative to cwd is another build
+BUNDLED = REPO / "scenarios"
 
 
 @dataclass(frozen=True)
@@ -172,8 +176,9 @@ def test_map_real_maps_counts_add_up(args: tuple[Any, ...]) -> None:
 
 
 # -- 2./3. check and plan ------------------------------------------------------------------
+@pytest.mark.xdist_group("thesis-working")  # its worker builds it (the same path: one build)
 def test_check_thesis_working_json() -> None:
-    data = ok_json(tamodel("check", "scenarios/thesis-working.yaml", "--json"))
+    data = ok_json(tamodel("check", BUNDLED / "thesis-working.yaml", "--json"))
     assert data["errors"] == []
     assert isinstance(data["warnings"], list)
     assert [r["id"] for r in data["robots"]] == ["r1", "r2", "r3", "r4", "r5"]
@@ -183,17 +188,19 @@ def test_check_thesis_working_json() -> None:
         assert r["edge_ms"] == math.floor(1000 * 0.255 / speed + 0.5)
 
 
+@pytest.mark.xdist_group("thesis-nonworking")  # its worker builds it
 def test_check_thesis_nonworking_warns_scan_rate() -> None:
-    result = tamodel("check", "scenarios/thesis-nonworking.yaml")
+    result = tamodel("check", BUNDLED / "thesis-nonworking.yaml")
     assert result.returncode == 0, result.stderr
     warnings = [ln for ln in result.stdout.splitlines() if ln.startswith("warning:")]
     assert warnings and all("1.6 m/s" in w and "scan-rate rule" in w and "0.91 m/s" in w
                             for w in warnings)
 
 
+@pytest.mark.xdist_group("thesis-working")  # its worker builds it
 def test_plan_writes_png(tmp_path: Path) -> None:
     out = tmp_path / "p.png"
-    result = tamodel("plan", "scenarios/thesis-working.yaml", "--png", out)
+    result = tamodel("plan", BUNDLED / "thesis-working.yaml", "--png", out)
     assert result.returncode == 0, result.stderr
     w, h = png_size(out)
     assert w >= 50 and h >= 50  # the 50x50 map at one pixel per cell at least
@@ -337,8 +344,9 @@ def test_closed_stdout_keeps_exit_code() -> None:
 
 
 # -- 5. simulate ---------------------------------------------------------------------------
+@pytest.mark.xdist_group("thesis-working")  # its worker builds it
 def test_simulate_thesis_working() -> None:
-    data = ok_json(tamodel("simulate", "scenarios/thesis-working.yaml", "--json"))
+    data = ok_json(tamodel("simulate", BUNDLED / "thesis-working.yaml", "--json"))
     assert data["properties"]["no_collision"]["verdict"] == "holds"
     assert data["properties"]["all_reach"]["verdict"] == "holds"
     assert [r["id"] for r in data["robots"]] == ["r1", "r2", "r3", "r4", "r5"]
@@ -399,8 +407,9 @@ def test_bmc_corridor_headon_stuck(tmp_path: Path) -> None:
     assert Path(ns["trace"]).parent == tmp_path and Path(ns["trace"]).is_file()
 
 
+@pytest.mark.xdist_group("thesis-working")  # its worker builds it
 def test_bmc_z3_deterministic_thesis_working(tmp_path: Path) -> None:
-    data = ok_json(tamodel("bmc", "scenarios/thesis-working.yaml", "--property", "no_collision",
+    data = ok_json(tamodel("bmc", BUNDLED / "thesis-working.yaml", "--property", "no_collision",
                            "--engine", "z3", "--json", "--out", tmp_path))
     assert data["engine"] == "z3"
     assert data["properties"]["no_collision"]["verdict"] == "holds"
@@ -417,7 +426,7 @@ def test_prove_merge2(tmp_path: Path) -> None:
 def test_timeout_is_unknown_verdict(tmp_path: Path) -> None:
     """A run out of time is verdict `unknown`, exit 3, and stops close to the limit (the
     exit code a shell sees for it: tests/test_hostile_input.py, in a subprocess)."""
-    result = tamodel("bmc", "scenarios/thesis-working-noisy.yaml", "--engine", "z3",
+    result = tamodel("bmc", BUNDLED / "thesis-working-noisy.yaml", "--engine", "z3",
                      "--timeout", "0.5", "--property", "no_stuck", "--json", "--out", tmp_path)
     data = ok_json(result, code=3)
     assert data["properties"]["no_stuck"]["verdict"] == "unknown"
@@ -430,7 +439,7 @@ def test_prove_stops_at_the_timeout_inside_one_wide_instant(tmp_path: Path) -> N
     """The noisy case's first instant alone has every phase vector as a branch: the
     exploration must stop inside it (it ran on for over 10 minutes before)."""
     started = time.monotonic()
-    result = tamodel("prove", "scenarios/thesis-nonworking-noisy.yaml", "--timeout", "0.5",
+    result = tamodel("prove", BUNDLED / "thesis-nonworking-noisy.yaml", "--timeout", "0.5",
                      "--max-states", "100000000", "--json", "--out", tmp_path)
     data = ok_json(result, code=3)
     assert data["stopped"] == "timeout"

@@ -157,6 +157,7 @@ def _placer(sys_: RobotSystem):  # type: ignore[no-untyped-def]
     return place
 
 
+@pytest.mark.xdist_group("thesis-working")  # the worker that builds it
 def test_the_predicate_is_exact_on_every_geometry_of_a_pair() -> None:
     """Robots 0 and 1 of thesis-working placed at every offset, in every move geometry
     their route trees have, at sampled clocks: the predicate of the pair against the

@@ -91,6 +91,7 @@ def test_search_finds_the_collision_that_free_timing_allows(tmp_path: Path) -> N
     assert_replays(sys_, r, tmp_path)
 
 
+@pytest.mark.xdist_group("thesis-working")  # the worker that builds it
 def test_z3_decides_a_deterministic_case_without_the_solver() -> None:
     r = Bmc(system("thesis-working").model, ["no_collision", "all_reach"]).check_until(None, 60)
     assert verdicts(r) == {"no_collision": "holds", "all_reach": "holds"}
@@ -159,24 +160,30 @@ def test_thesis_noisy_cases_collide_and_the_collision_replays(
     assert_replays(sys_, r, tmp_path)
 
 
-@pytest.mark.xdist_group("warehouse-10")  # the worker that builds it
+@pytest.mark.xdist_group("nav2-depot-10")  # the worker that builds it
 def test_cli_replays_a_counterexample_that_passes_an_earlier_collision(tmp_path: Path) -> None:
-    """warehouse-10 collides at 15.1 s; the no_stuck trace (27.3 s) must replay past that."""
+    """nav2-depot-10 collides at 6.9 s; the no_stuck trace (17.8 s) must replay past that.
+
+    (warehouse-10 has the same shape, a collision at 15.1 s before the no_stuck
+    violation at 27.3 s, and was the case here; its explicit search takes 5x longer.)"""
     import json
 
     from inprocess import run
 
     out = tmp_path / "out"
-    bmc = run("bmc", ROOT / "scenarios" / "warehouse-10.yaml", "--property", "no_stuck",
-              "--timeout", "60", "--out", out, "--json")
+    scenario = ROOT / "scenarios" / "nav2-depot-10.yaml"
+    bmc = run("bmc", scenario, "--property", "no_stuck", "--timeout", "60", "--out", out,
+              "--json")
     assert bmc.code == 1 and bmc.traceback is None, bmc.stderr
-    trace = json.loads(bmc.stdout)["properties"]["no_stuck"]["trace"]
-    assert any(v["property"] == "no_collision" for v in load_trace(Path(trace)).violations)
-    replay = run("simulate", ROOT / "scenarios" / "warehouse-10.yaml", "--replay", trace,
-                 "--json")
+    stuck = json.loads(bmc.stdout)["properties"]["no_stuck"]
+    trace = stuck["trace"]
+    hits = [v for v in load_trace(Path(trace)).violations if v["property"] == "no_collision"]
+    assert hits and all(v["time_ms"] < stuck["time_ms"] for v in hits), (hits, stuck)
+    replay = run("simulate", scenario, "--replay", trace, "--json")
     assert json.loads(replay.stdout)["replay"]["reproduced"] is True, replay.stdout[-500:]
 
 
+@pytest.mark.xdist_group("thesis-working")  # the worker that builds it
 def test_bmc_json_reports_every_robot_even_when_everything_holds(tmp_path: Path) -> None:
     import json
 

@@ -100,6 +100,7 @@ def test_edges_without_ids_get_unique_ones_and_urgency_from_their_guard() -> Non
     assert [e.urgent for e in t.edges] == [True, False]
 
 
+@pytest.mark.xdist_group("thesis-working")  # the worker that builds it
 def test_clock_ceiling_is_the_largest_constant_a_clock_is_compared_with() -> None:
     sys_ = system("thesis-working")
     net, sc = sys_.network, sys_.scenario

@@ -63,6 +63,7 @@ def test_program_imports_nothing_of_the_model() -> None:
     assert done.returncode == 0, done.stdout + done.stderr
 
 
+@pytest.mark.xdist_group("thesis-working")  # the worker that builds it
 def test_thesis_working_program_arrives_without_collision() -> None:
     sc, model = _model_run("thesis-working", 0)
     program = Program(sc)

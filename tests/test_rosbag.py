@@ -48,6 +48,7 @@ def _read(bag: Path) -> tuple[dict[str, tuple[str, int]], list[tuple[str, int, o
     return conns, msgs
 
 
+@pytest.mark.xdist_group("thesis-working")  # the worker that builds it
 def test_program_bag_of_thesis_working(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
     res = inprocess.run("run", SCENARIOS / "thesis-working.yaml", "--rosbag", bag, "--json")
