@@ -2,7 +2,8 @@
 
 `python -m pytest -q` runs on pytest-xdist workers (pyproject.toml: `-n auto --dist
 loadgroup --no-loadscope-reorder`), so the two costs that decide the wall time are
-(a) how often a scenario's model is built and (b) whether a long test starts last.
+(a) how often a scenario's model is built and (b) whether a long test starts last;
+two fixed costs are kept between runs, (c) bytecode and (d) compiled SPIN verifiers.
 
 (a) `tamodel.system.build_system` keeps built models in a small LRU (16 entries, right
 for a command). The suite walks the 32 bundled scenarios in several modules (the static
@@ -15,8 +16,11 @@ one worker builds it once and runs all of its tests.
 (b) The work queue is handed out in collection order (no re-ordering by group size),
 and the collection is sorted so that the long units come first (longest processing
 time first): a long unit started at the end would leave the other workers idle.
-`SLOW_FIRST` names them; everything else keeps pytest's order. The order changes when
-the tests run, never what they check.
+`SLOW_FIRST` names them (CPU seconds per group measured on the 2-core machine,
+docs/performance.md "Session 2026-12-17c"); everything else keeps pytest's order. The
+order changes when the tests run, never what they check.
+
+(c) and (d): below, at the imports and in pytest_configure.
 """
 
 from __future__ import annotations
@@ -47,22 +51,24 @@ tamodel.system.BUILD_CACHE_SIZE = 256
 # that take longest, longest first (durations measured on the 2-core machine, see
 # docs/performance.md "Test-suite time"). A name not found is ignored.
 SLOW_FIRST = (
-    "z3-differential-1",
-    "z3-differential-2",
-    "z3-differential-0",
+    # gcc for 30 models when the SPIN verifier cache is cold (10 s warm)
     "tests/test_spin.py::test_spin_equals_explicit_on_30_random_scenarios",
-    "warehouse-20",
-    "random-32-32-10-n16",
-    "thesis-working-noisy",
-    "warehouse-10",
-    "thesis-nonworking-noisy",
-    "nav2-depot-10",
+    "z3-differential-1",
     "thesis-working",
-    "movingai-8",
+    "thesis-nonworking-noisy",
+    "warehouse-20",
+    "z3-differential-0",
+    "nav2-depot-10",
+    "thesis-follow-noisy",
+    "z3-differential-2",
     "warehouse-10-aisles",
-    "tests/test_engines.py::test_cli_replays_a_counterexample_that_passes_an_earlier_collision",
     "tests/test_sweep.py::test_cluster_backends_give_the_local_results_point_by_point",
-    "tests/test_cli.py::test_prove_stops_at_the_timeout_inside_one_wide_instant",
+    "thesis-working-noisy",
+    "thesis-nonworking",
+    "small-follow-jitter",
+    "random-32-32-10-n16",
+    "movingai-8",
+    "warehouse-10",
 )
 RANK = {name: k for k, name in enumerate(SLOW_FIRST)}
 

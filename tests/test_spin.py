@@ -154,9 +154,15 @@ def test_a_cached_verifier_is_the_one_gcc_builds_from_the_same_input(
     real_run = promela_run._run
 
     def counted(cmd: list[str], cwd: Path, timeout: float, what: str) -> str:
-        if what == "gcc":
-            compiles.append(cmd)
-        return real_run(cmd, cwd, timeout, what)
+        """The first gcc is real; later ones (only counted: a miss is what is asked)
+        leave a stand-in pan, 0.7 s of gcc each saved."""
+        if what != "gcc":
+            return real_run(cmd, cwd, timeout, what)
+        compiles.append(cmd)
+        if len(compiles) == 1:
+            return real_run(cmd, cwd, timeout, what)
+        (cwd / "pan").write_bytes(b"stand-in %d" % len(compiles))
+        return ""
 
     monkeypatch.setattr(promela_run, "_run", counted)
     merge = export_promela(model("small-merge"))

@@ -278,47 +278,62 @@ def test_fast_and_or_build_the_same_terms_as_z3py() -> None:
     assert fast_or(b).eq(b)
 
 
-def linear(e: Any) -> dict[str, int]:
-    """The variables and integer coefficients of a linear integer term (constant dropped)."""
+def linear(e: Any, memo: dict[int, tuple[Any, dict[str, int]]] | None = None
+           ) -> dict[str, int]:
+    """The variables and integer coefficients of a linear integer term (constant dropped).
+
+    By the node's operator, one API call, and once per distinct node (Z3 shares equal
+    terms, so `memo` by ast id): the formulas hold thousands of atoms over the same
+    timestamp sums, and a walk through z3py's `is_add`, `is_sub`, ... predicates per node
+    was most of this test's time). The memo keeps each node alive: Z3 reuses the id of a
+    freed term."""
     import z3 as z3lib
 
-    if z3lib.is_int_value(e):
-        return {}
-    if z3lib.is_const(e):
-        return {str(e): 1}
-    if z3lib.is_add(e) or z3lib.is_sub(e):
-        out: dict[str, int] = {}
+    memo = {} if memo is None else memo
+    key = e.get_id()
+    hit = memo.get(key)
+    if hit is not None:
+        return hit[1]
+    kind = e.decl().kind()
+    out: dict[str, int] = {}
+    if kind == z3lib.Z3_OP_ANUM:
+        pass
+    elif kind == z3lib.Z3_OP_UNINTERPRETED and e.num_args() == 0:
+        out = {str(e): 1}
+    elif kind in (z3lib.Z3_OP_ADD, z3lib.Z3_OP_SUB):
         for i, c in enumerate(e.children()):
-            sign = -1 if z3lib.is_sub(e) and i > 0 else 1
-            for k, v in linear(c).items():
+            sign = -1 if kind == z3lib.Z3_OP_SUB and i > 0 else 1
+            for k, v in linear(c, memo).items():
                 out[k] = out.get(k, 0) + sign * v
-        return {k: v for k, v in out.items() if v}
-    if z3lib.is_mul(e):
+        out = {k: v for k, v in out.items() if v}
+    elif kind == z3lib.Z3_OP_MUL and e.num_args() == 2 and (
+            z3lib.is_int_value(e.arg(0)) or z3lib.is_int_value(e.arg(1))):
         a, b = e.children()
-        if z3lib.is_int_value(a):
-            return {k: a.as_long() * v for k, v in linear(b).items()}
-        if z3lib.is_int_value(b):
-            return {k: b.as_long() * v for k, v in linear(a).items()}
-    if z3lib.is_app_of(e, z3lib.Z3_OP_UMINUS):
-        return {k: -v for k, v in linear(e.children()[0]).items()}
-    raise AssertionError(f"not a linear term: {e}")
+        c, x = (a, b) if z3lib.is_int_value(a) else (b, a)
+        out = {k: c.as_long() * v for k, v in linear(x, memo).items()}
+    elif kind == z3lib.Z3_OP_UMINUS:
+        out = {k: -v for k, v in linear(e.arg(0), memo).items()}
+    else:
+        raise AssertionError(f"not a linear term: {e}")
+    memo[key] = (e, out)
+    return out
 
 
 def atoms(terms: list[Any]) -> list[Any]:
-    """Every integer comparison in the terms."""
+    """Every integer comparison in the terms (each distinct node looked at once)."""
     import z3 as z3lib
 
+    compare = {z3lib.Z3_OP_LE, z3lib.Z3_OP_LT, z3lib.Z3_OP_GE, z3lib.Z3_OP_GT, z3lib.Z3_OP_EQ}
     seen: set[int] = set()
     out = []
     todo = list(terms)
     while todo:
         e = todo.pop()
-        if e.get_id() in seen:
+        key = e.get_id()
+        if key in seen:
             continue
-        seen.add(e.get_id())
-        if z3lib.is_bool(e) and e.num_args() == 2 and z3lib.is_int(e.arg(0)) and (
-                z3lib.is_le(e) or z3lib.is_lt(e) or z3lib.is_ge(e) or z3lib.is_gt(e)
-                or z3lib.is_eq(e)):
+        seen.add(key)
+        if e.decl().kind() in compare and e.num_args() == 2 and z3lib.is_int(e.arg(0)):
             out.append(e)
         else:
             todo.extend(e.children())
@@ -342,8 +357,9 @@ def test_the_formula_is_in_difference_logic(name: str) -> None:
     terms = [*enc.constraints, *[q.term for q in bmc._queries(enc, PROPS[:4])]]
     found = atoms(terms)
     assert len(found) > 100
+    memo: dict[int, tuple[Any, dict[str, int]]] = {}
     for a in found:
-        lin = linear(a.arg(0) - a.arg(1))
+        lin = linear(a.arg(0) - a.arg(1), memo)
         assert len(lin) <= 2 and all(abs(v) == 1 for v in lin.values()), a
         assert len(lin) < 2 or sum(lin.values()) == 0, a  # x - y, not x + y
     assert enc.dl
