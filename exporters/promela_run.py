@@ -135,10 +135,12 @@ def _compile(cmd: list[str], workdir: Path, timeout: float) -> None:
             key.update(f.read_bytes())
     cache = Path(where)
     hit = cache / key.hexdigest()
-    if hit.is_file():
+    try:
         shutil.copy2(hit, workdir / "pan")
         os.utime(hit)  # recently used: kept by the pruning below
         return
+    except OSError:  # not there (or pruned by another process meanwhile): compile
+        pass
     _run(cmd, workdir, timeout, "gcc")
     try:
         cache.mkdir(parents=True, exist_ok=True)

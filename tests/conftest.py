@@ -39,6 +39,7 @@ sys.dont_write_bytecode = False
 
 import pytest  # noqa: E402
 
+import tamodel.routes  # noqa: E402
 import tamodel.system  # noqa: E402
 from exporters.promela_run import PAN_CACHE_ENV  # noqa: E402
 
@@ -46,6 +47,12 @@ ROOT = Path(__file__).resolve().parent.parent
 BUNDLED = frozenset(p.stem for p in (ROOT / "scenarios").glob("*.yaml"))
 
 tamodel.system.BUILD_CACHE_SIZE = 256
+# The route trees' own cache (a case and its noisy variant share trees) must keep as
+# many as the build cache, whose models hold their trees anyway (no memory added):
+# with 8, a model kept here could hold trees that cache had forgotten, and its noisy
+# variant, built later on the same worker, got new ones (test_frontend's sharing
+# test failed so once the thesis-working group ran early on the same worker).
+tamodel.routes.TREE_CACHE_SIZE = 256
 
 # Groups (xdist_group names) and test node ids (file::function, without parameters)
 # that take longest, longest first (durations measured on the 2-core machine, see
