@@ -7,6 +7,14 @@ and every z3 counterexample is replayed by the interpreter inside the engine (an
 EngineError otherwise). The scenarios are plain `random.Random(seed)` draws, so a
 failure names its seed.
 
+The explicit side runs first, with a state budget (EXPLICIT_STATES, a count, not a
+clock): a draw whose runs exceed it is replaced, not compared (z3 is not asked; the
+test checks only that what is left unknown says the budget ended it). About one
+draw in eight exceeds it, and those few cost most of the explicit engine's time (one
+took 77,000 states and 13 s); with 12 more draws (66 instead of 54) the test compares
+more verdicts than before, of both kinds, in half the time (docs/performance.md,
+"Session 2026-12-17c").
+
 The seeds are dealt into GROUPS interleaved groups (seed % GROUPS), each an xdist group
 (one worker, in order) with its own tally test after it: each group must reach its
 share of the thresholds (rounded up), so the whole run reaches at least the old
@@ -42,10 +50,13 @@ ROOM = (
 FREE = [(c, len(ROOM) - 1 - r) for r, row in enumerate(ROOM) for c, ch in enumerate(row)
         if ch == "."]
 PROPS = ["no_collision", "in_free_space", "all_reach", "no_stuck", "no_livelock"]
-SEEDS = range(54)
+SEEDS = range(66)
 GROUPS = 3
-# whole-run thresholds: valid draws, compared violated and compared holds/proved verdicts
-MIN_SCENARIOS, MIN_VIOLATED, MIN_HOLDS = 50, 8, 100
+EXPLICIT_STATES = 4000  # the explicit engine's state budget per exploration (--max-states)
+# whole-run thresholds: draws compared (valid, within the budget), compared verdicts,
+# and of them violated and holds/proved (measured: 58 draws, 287 compared, 35 violated,
+# 252 holds; the margin is for z3's 8 s limit on a loaded machine)
+MIN_SCENARIOS, MIN_COMPARED, MIN_VIOLATED, MIN_HOLDS = 54, 250, 18, 210
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +112,8 @@ def load(doc: dict[str, Any], d: Path) -> Any:
 
 
 TALLY: dict[int, dict[str, int]] = {
-    g: {"scenarios": 0, "compared": 0, "violated": 0, "holds": 0} for g in range(GROUPS)}
+    g: {"scenarios": 0, "compared": 0, "violated": 0, "holds": 0, "over_budget": 0}
+    for g in range(GROUPS)}
 
 
 def group(g: int) -> pytest.MarkDecorator:
@@ -117,9 +129,14 @@ def test_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) -> None:
         pytest.skip("invalid draw")
     model = system.model
     assert model.choice_size > 1  # symbolic timing: more than one run
-    explicit = check(model, PROPS, "explicit", timeout=30)
-    z3 = TimestampBmc(model, PROPS).check_until(None, 8)
+    explicit = check(model, PROPS, "explicit", timeout=30, max_states=EXPLICIT_STATES)
     tally = TALLY[seed % GROUPS]
+    if "state budget" in explicit.stopped:  # replaced by the next draws: not compared
+        tally["over_budget"] += 1
+        cut = [v for v in explicit.properties.values() if v.verdict == "unknown"]
+        assert cut and all("state budget" in v.detail for v in cut), explicit.properties
+        return
+    z3 = TimestampBmc(model, PROPS).check_until(None, 8)
     tally["scenarios"] += 1
     for p in PROPS:
         e, z = explicit.properties[p].verdict, z3.properties[p].verdict
@@ -145,6 +162,7 @@ def test_tally(g: int) -> None:
         pytest.skip("run with the differential test")
     print(f"z3 differential group {g}:", tally)  # shown by `pytest -rP`
     assert tally["scenarios"] >= share(MIN_SCENARIOS), tally
+    assert tally["compared"] >= share(MIN_COMPARED), tally
     assert tally["violated"] >= share(MIN_VIOLATED), tally
     assert tally["holds"] >= share(MIN_HOLDS), tally
 
@@ -260,47 +278,62 @@ def test_fast_and_or_build_the_same_terms_as_z3py() -> None:
     assert fast_or(b).eq(b)
 
 
-def linear(e: Any) -> dict[str, int]:
-    """The variables and integer coefficients of a linear integer term (constant dropped)."""
+def linear(e: Any, memo: dict[int, tuple[Any, dict[str, int]]] | None = None
+           ) -> dict[str, int]:
+    """The variables and integer coefficients of a linear integer term (constant dropped).
+
+    By the node's operator, one API call, and once per distinct node (Z3 shares equal
+    terms, so `memo` by ast id): the formulas hold thousands of atoms over the same
+    timestamp sums, and a walk through z3py's `is_add`, `is_sub`, ... predicates per node
+    was most of this test's time). The memo keeps each node alive: Z3 reuses the id of a
+    freed term."""
     import z3 as z3lib
 
-    if z3lib.is_int_value(e):
-        return {}
-    if z3lib.is_const(e):
-        return {str(e): 1}
-    if z3lib.is_add(e) or z3lib.is_sub(e):
-        out: dict[str, int] = {}
+    memo = {} if memo is None else memo
+    key = e.get_id()
+    hit = memo.get(key)
+    if hit is not None:
+        return hit[1]
+    kind = e.decl().kind()
+    out: dict[str, int] = {}
+    if kind == z3lib.Z3_OP_ANUM:
+        pass
+    elif kind == z3lib.Z3_OP_UNINTERPRETED and e.num_args() == 0:
+        out = {str(e): 1}
+    elif kind in (z3lib.Z3_OP_ADD, z3lib.Z3_OP_SUB):
         for i, c in enumerate(e.children()):
-            sign = -1 if z3lib.is_sub(e) and i > 0 else 1
-            for k, v in linear(c).items():
+            sign = -1 if kind == z3lib.Z3_OP_SUB and i > 0 else 1
+            for k, v in linear(c, memo).items():
                 out[k] = out.get(k, 0) + sign * v
-        return {k: v for k, v in out.items() if v}
-    if z3lib.is_mul(e):
+        out = {k: v for k, v in out.items() if v}
+    elif kind == z3lib.Z3_OP_MUL and e.num_args() == 2 and (
+            z3lib.is_int_value(e.arg(0)) or z3lib.is_int_value(e.arg(1))):
         a, b = e.children()
-        if z3lib.is_int_value(a):
-            return {k: a.as_long() * v for k, v in linear(b).items()}
-        if z3lib.is_int_value(b):
-            return {k: b.as_long() * v for k, v in linear(a).items()}
-    if z3lib.is_app_of(e, z3lib.Z3_OP_UMINUS):
-        return {k: -v for k, v in linear(e.children()[0]).items()}
-    raise AssertionError(f"not a linear term: {e}")
+        c, x = (a, b) if z3lib.is_int_value(a) else (b, a)
+        out = {k: c.as_long() * v for k, v in linear(x, memo).items()}
+    elif kind == z3lib.Z3_OP_UMINUS:
+        out = {k: -v for k, v in linear(e.arg(0), memo).items()}
+    else:
+        raise AssertionError(f"not a linear term: {e}")
+    memo[key] = (e, out)
+    return out
 
 
 def atoms(terms: list[Any]) -> list[Any]:
-    """Every integer comparison in the terms."""
+    """Every integer comparison in the terms (each distinct node looked at once)."""
     import z3 as z3lib
 
+    compare = {z3lib.Z3_OP_LE, z3lib.Z3_OP_LT, z3lib.Z3_OP_GE, z3lib.Z3_OP_GT, z3lib.Z3_OP_EQ}
     seen: set[int] = set()
     out = []
     todo = list(terms)
     while todo:
         e = todo.pop()
-        if e.get_id() in seen:
+        key = e.get_id()
+        if key in seen:
             continue
-        seen.add(e.get_id())
-        if z3lib.is_bool(e) and e.num_args() == 2 and z3lib.is_int(e.arg(0)) and (
-                z3lib.is_le(e) or z3lib.is_lt(e) or z3lib.is_ge(e) or z3lib.is_gt(e)
-                or z3lib.is_eq(e)):
+        seen.add(key)
+        if e.decl().kind() in compare and e.num_args() == 2 and z3lib.is_int(e.arg(0)):
             out.append(e)
         else:
             todo.extend(e.children())
@@ -324,8 +357,9 @@ def test_the_formula_is_in_difference_logic(name: str) -> None:
     terms = [*enc.constraints, *[q.term for q in bmc._queries(enc, PROPS[:4])]]
     found = atoms(terms)
     assert len(found) > 100
+    memo: dict[int, tuple[Any, dict[str, int]]] = {}
     for a in found:
-        lin = linear(a.arg(0) - a.arg(1))
+        lin = linear(a.arg(0) - a.arg(1), memo)
         assert len(lin) <= 2 and all(abs(v) == 1 for v in lin.values()), a
         assert len(lin) < 2 or sum(lin.values()) == 0, a  # x - y, not x + y
     assert enc.dl
