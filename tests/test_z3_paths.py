@@ -1,8 +1,9 @@
 """The path engine (tamodel.engines.paths) against the explicit engine, and its graphs.
 
 The path engine encodes one path per robot through its timed control graph, one node
-per controller state. These tests compare its verdicts with exhaustive enumeration on
-seeded random small scenarios (symbolic and fixed timing), check that the time-aware
+per controller state. The differential test of tests/test_z3_timestamps.py compares it
+with exhaustive enumeration on the seeded symbolic-timing draws; these tests do so on
+fixed-timing draws (back-off choices only), check that the time-aware
 graphs drop blocking that cannot happen and keep blocking that does, that violations
 come from a cut before the horizon and replay, and that a graph past its state limit
 stops the engine as "too wide" (the dispatcher then runs the step unrolling).
@@ -45,18 +46,6 @@ def agree(model: Any, doc: dict[str, Any], budget: float) -> int:
             run = paths.properties[p].run
             assert run is not None and any(v.property == p for v in run.violations)
     return compared
-
-
-# symbolic timing (phase any and/or jitter): seeds whose explicit side is cheap; the
-# step unrolling's differential (test_z3_timestamps) covers the other seeds
-@pytest.mark.parametrize("seed", [0, 1, 5, 8, 14, 15, 17, 19, 39, 44, 47, 52])
-def test_paths_equal_explicit(seed: int, room: Path, tmp_path: Path) -> None:  # noqa: F811
-    doc = random_doc(seed, room / "room.yaml")
-    try:
-        model = load(doc, tmp_path).model
-    except InputError:
-        pytest.skip("invalid draw")
-    assert agree(model, doc, 8) >= 4
 
 
 @pytest.mark.parametrize("seed", [101, 104, 106, 108])

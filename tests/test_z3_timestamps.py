@@ -1,8 +1,9 @@
-"""Z3 with symbolic time (tamodel.engines.timestamps) against the explicit engine.
+"""Z3 with symbolic time (tamodel.engines.timestamps, paths) against the explicit engine.
 
 The differential test draws seeded random small scenarios — two or three robots in a
 room, with `phase: any` and/or move jitter, so that the choice tree has many runs — and
-asks both engines every property: wherever both decide, the verdicts must be equal,
+asks the explicit engine and both z3 engines (the step unrolling and the paths through
+the timed control graphs) every property: wherever both decide, the verdicts must be equal,
 and every z3 counterexample is replayed by the interpreter inside the engine (an
 EngineError otherwise). The scenarios are plain `random.Random(seed)` draws, so a
 failure names its seed.
@@ -32,6 +33,7 @@ import yaml
 
 from tamodel.engines.dispatch import check
 from tamodel.engines.local import explore
+from tamodel.engines.paths import PathBmc
 from tamodel.engines.robot_facts import StructureError, robot_facts
 from tamodel.engines.timestamps import TimestampBmc
 from tamodel.errors import InputError
@@ -111,9 +113,10 @@ def load(doc: dict[str, Any], d: Path) -> Any:
     return build_system(load_scenario(path))
 
 
-TALLY: dict[int, dict[str, int]] = {
-    g: {"scenarios": 0, "compared": 0, "violated": 0, "holds": 0, "over_budget": 0}
-    for g in range(GROUPS)}
+ENGINES = {"steps": TimestampBmc, "paths": PathBmc}  # both z3 engines, one explicit answer
+TALLY: dict[tuple[str, int], dict[str, int]] = {
+    (name, g): {"scenarios": 0, "compared": 0, "violated": 0, "holds": 0, "over_budget": 0}
+    for name in ENGINES for g in range(GROUPS)}
 
 
 def group(g: int) -> pytest.MarkDecorator:
@@ -130,37 +133,41 @@ def test_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) -> None:
     model = system.model
     assert model.choice_size > 1  # symbolic timing: more than one run
     explicit = check(model, PROPS, "explicit", timeout=30, max_states=EXPLICIT_STATES)
-    tally = TALLY[seed % GROUPS]
     if "state budget" in explicit.stopped:  # replaced by the next draws: not compared
-        tally["over_budget"] += 1
+        for name in ENGINES:
+            TALLY[name, seed % GROUPS]["over_budget"] += 1
         cut = [v for v in explicit.properties.values() if v.verdict == "unknown"]
         assert cut and all("state budget" in v.detail for v in cut), explicit.properties
         return
-    z3 = TimestampBmc(model, PROPS).check_until(None, 8)
-    tally["scenarios"] += 1
-    for p in PROPS:
-        e, z = explicit.properties[p].verdict, z3.properties[p].verdict
-        if e != "unknown" and z != "unknown":
-            tally["compared"] += 1
-            tally["violated" if z == "violated" else "holds"] += 1
-            assert z == e or {z, e} == {"holds", "proved"}, (seed, p, z, e, doc)
-        if z == "violated":  # replayed by the interpreter inside the engine
-            assert z3.properties[p].run is not None
-            assert any(v.property == p for v in z3.properties[p].run.violations)
+    for name, engine in ENGINES.items():
+        tally = TALLY[name, seed % GROUPS]
+        z3 = engine(model, PROPS).check_until(None, 8)
+        tally["scenarios"] += 1
+        for p in PROPS:
+            e, z = explicit.properties[p].verdict, z3.properties[p].verdict
+            if e != "unknown" and z != "unknown":
+                tally["compared"] += 1
+                tally["violated" if z == "violated" else "holds"] += 1
+                assert z == e or {z, e} == {"holds", "proved"}, (name, seed, p, z, e, doc)
+            if z == "violated":  # replayed by the interpreter inside the engine
+                assert z3.properties[p].run is not None
+                assert any(v.property == p for v in z3.properties[p].run.violations)
 
 
 def share(total: int) -> int:
     return -(-total // GROUPS)
 
 
+@pytest.mark.parametrize("name", list(ENGINES))
 @pytest.mark.parametrize("g", [pytest.param(g, marks=group(g)) for g in range(GROUPS)])
-def test_tally(g: int) -> None:
-    """Group g of the differential test compared enough verdicts, of both kinds (runs
-    after the group's seeds, on the same worker: the xdist group keeps the order)."""
-    tally = TALLY[g]
+def test_tally(g: int, name: str) -> None:
+    """Group g of the differential test compared enough verdicts of each z3 engine, of
+    both kinds (runs after the group's seeds, on the same worker: the xdist group keeps
+    the order)."""
+    tally = TALLY[name, g]
     if tally["scenarios"] == 0:
         pytest.skip("run with the differential test")
-    print(f"z3 differential group {g}:", tally)  # shown by `pytest -rP`
+    print(f"z3 differential, {name}, group {g}:", tally)  # shown by `pytest -rP`
     assert tally["scenarios"] >= share(MIN_SCENARIOS), tally
     assert tally["compared"] >= share(MIN_COMPARED), tally
     assert tally["violated"] >= share(MIN_VIOLATED), tally
