@@ -53,11 +53,24 @@ def others_cells(f: FleetFacts, r: RobotFacts) -> frozenset[int]:
     return frozenset(out)
 
 
+def lane_cells(f: FleetFacts, r: RobotFacts, g: int) -> list[int]:
+    """The cells whose occupant blocks the move from route position g."""
+    cx, cy = f.rx[g], f.ry[g]
+    return [(cy + dy) * f.width + cx + dx for dx, dy in r.lanes[f.rdir[g]]
+            if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height]
+
+
+def perception_pads(f: FleetFacts, r: RobotFacts) -> tuple[int, int]:
+    """(before, after): a robot is perceived in a cell from at least `before` ms before
+    its arrival (the half event of the move in) to at most `after` ms after its last
+    decision there (a turn and half a crossing, the half event of the move out)."""
+    return ((max(r.cross) + f.jitter) // 2 + 1,
+            max(r.turn) + (max(r.cross) + f.jitter + 1) // 2 + 1)
+
+
 def blockable(f: FleetFacts, r: RobotFacts, g: int, others: frozenset[int]) -> bool:
     """Some other robot can ever stand in the lane of the move from position g."""
-    cx, cy = f.rx[g], f.ry[g]
-    return any(0 <= cx + dx < f.width and 0 <= cy + dy < f.height
-               and (cy + dy) * f.width + cx + dx in others for dx, dy in r.lanes[f.rdir[g]])
+    return any(c in others for c in lane_cells(f, r, g))
 
 
 def successors(f: FleetFacts, r: RobotFacts, s: Local,
@@ -151,8 +164,7 @@ class Occupancy:
             lay = layers[r.id]
             # perceived from the half event of the move into the cell (>= arrival - half
             # a crossing) to the half event of the move out (<= the decision + turn + half)
-            pad_in = (max(r.cross) + f.jitter) // 2 + 1
-            pad = max(r.turn) + (max(r.cross) + f.jitter + 1) // 2 + 1
+            pad_in, pad = perception_pads(f, r)
             raw: dict[int, list[tuple[int, int]]] = {}
             last = len(lay.spans) - 1
             for q, span in enumerate(lay.spans):
@@ -260,9 +272,7 @@ def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
                 old = by_g.get(x.g)
                 by_g[x.g] = (lo, hi) if old is None else (min(old[0], lo), max(old[1], hi))
             for g, (lo, hi) in by_g.items():
-                cx, cy = f.rx[g], f.ry[g]
-                lane = [(cy + dy) * f.width + cx + dx for dx, dy in r.lanes[f.rdir[g]]
-                        if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height]
+                lane = lane_cells(f, r, g)
                 window = (lo - f.rate, hi)
                 gate[g] = (occupancy.seen(r.id, lane, *window),
                            g == 0 or occupancy.seen(r.id, [f.cell(g - 1)], *window))
@@ -308,16 +318,17 @@ def _span_step(f: FleetFacts, r: RobotFacts, span: dict[Local, tuple[int, int, i
     for s, (lo, hi, since) in span.items():
         frozen = cut is not None and lo > cut
         for kind, t, _b in successors(f, r, s, others, gate.get(s.g, (True, True)), frozen):
-            cand = _step_span(f, r, s, kind, lo, hi, since)
+            cand = step_span(f, r, s, kind, lo, hi, since)
             old = nxt.get(t)
             nxt[t] = cand if old is None else (min(old[0], cand[0]), max(old[1], cand[1]),
                                                min(old[2], cand[2]))
     return nxt
 
 
-def _step_span(f: FleetFacts, r: RobotFacts, s: Local, kind: int, lo: int, hi: int,
+def step_span(f: FleetFacts, r: RobotFacts, s: Local, kind: int, lo: int, hi: int,
                since: int) -> tuple[int, int, int]:
-    """The span of the state a step of `kind` from s (span lo, hi, since) leads to."""
+    """The span of the state a step of `kind` from s (span lo, hi, since) leads to
+    (with lo = hi = 0: the least and most time the step takes)."""
     rate, jit = f.rate, f.jitter
     if kind == MOVE:
         turn = r.turn[rotation(s.head, f.rdir[s.g])]
@@ -423,7 +434,7 @@ def explore_graph(f: FleetFacts, r: RobotFacts, occupancy: Occupancy | None = No
                   cut: int | None = None, deadline: float | None = None,
                   limit: int | None = None) -> Graph:
     """The timed control graph of robot r: states expanded in `rank` order, each with
-    its complete time span (`_step_span`); with `occupancy`, a record can block (the
+    its complete time span (`step_span`); with `occupancy`, a record can block (the
     cell behind be occupied) only when another robot can be perceived there during the
     state's scan window (as `explore` does per layer)."""
     import heapq
@@ -449,10 +460,7 @@ def explore_graph(f: FleetFacts, r: RobotFacts, occupancy: Occupancy | None = No
         if occupancy is not None and x.mode in (INIT, READY, WAITING, BACKING):
             lane = lanes.get(x.g)
             if lane is None:
-                cx, cy = f.rx[x.g], f.ry[x.g]
-                lane = lanes[x.g] = [
-                    (cy + dy) * f.width + cx + dx for dx, dy in r.lanes[f.rdir[x.g]]
-                    if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height]
+                lane = lanes[x.g] = lane_cells(f, r, x.g)
             # a decision after the cut may take any edge (the encoding does not read its
             # record), so only the scans up to the cut matter here
             window = (lo - f.rate, hi if cut is None else min(hi, cut))
@@ -466,7 +474,7 @@ def explore_graph(f: FleetFacts, r: RobotFacts, occupancy: Occupancy | None = No
             if rank(y) <= key:
                 raise ValueError(f"robot {r.id}: a {KIND_NAMES[kind]} step does not "
                                  "advance the controller (the graph may have a cycle)")
-            cand = _step_span(f, r, x, kind, lo, hi, since)
+            cand = step_span(f, r, x, kind, lo, hi, since)
             old = span.get(y)
             if old is None:
                 span[y] = cand
@@ -488,8 +496,7 @@ def graph_occupancy(f: FleetFacts, graphs: dict[str, Graph], tail: bool = False
     occ.where = {}
     for r in f.robots:
         g = graphs[r.id]
-        pad_in = (max(r.cross) + f.jitter) // 2 + 1
-        pad = max(r.turn) + (max(r.cross) + f.jitter + 1) // 2 + 1
+        pad_in, pad = perception_pads(f, r)
         raw: dict[int, list[tuple[int, int]]] = {}
         for x, (_lo, hi, since) in g.span.items():
             end = INF if not g.out[x] else hi + pad

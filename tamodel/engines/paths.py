@@ -59,7 +59,10 @@ from tamodel.engines.local import (
     Local,
     TooWide,
     graphs_up_to,
+    lane_cells,
+    perception_pads,
     rotation,
+    step_span,
 )
 from tamodel.engines.results import CheckResult, OutOfTime, PropertyVerdict, replay_counterexample
 from tamodel.engines.robot_facts import FleetFacts, RobotFacts, robot_facts
@@ -71,6 +74,7 @@ from tamodel.engines.timestamps import (
     _meets,
     livelock_verdict,
     member,
+    spurious_hits,
     zmax,
     zmin,
 )
@@ -357,10 +361,9 @@ class PathEncoding:
     # -- records ------------------------------------------------------------------------------
     def _bounds(self, u: RobotPath, x: Local) -> tuple[int, int, int, int]:
         """Static bounds (PS low, PE high, standing low, standing high) of x's pieces."""
-        f, r = self.f, u.r
+        f = self.f
         lo, hi, since = u.graph.span[x]
-        pad_in = (max(r.cross) + f.jitter) // 2 + 1
-        pad = max(r.turn) + (max(r.cross) + f.jitter + 1) // 2 + 1
+        pad_in, pad = perception_pads(f, u.r)
         end = BIG if u.terminal(x) or any(k in (DONE, STUCK) for k, _y, _b in u.graph.out[x]) \
             else hi + max(pad, f.rate) + 1
         return since - pad_in, end, since if f.scan_first else lo, end
@@ -388,7 +391,7 @@ class PathEncoding:
     def _recent(self, u: RobotPath, x: Local) -> list[Local]:
         """x and the states before it whose pieces can hold x's scan instant: walking back
         while the least time from the successor's decision to x's is under a period."""
-        f, r = self.f, u.r
+        f = self.f
         best = {x: 0}
         todo = [x]
         out = [x]
@@ -397,15 +400,7 @@ class PathEncoding:
             for w, k, _b in u.into.get(y, []):
                 if best[y] >= f.rate:
                     continue
-                if k == MOVE:
-                    d = r.turn[rotation(w.head, f.rdir[w.g])] + r.cross[f.rdir[w.g] % 2] - f.jitter
-                elif k == BACK:
-                    d = r.cross[f.rdir[w.g - 1] % 2] - f.jitter
-                elif k == WAIT:
-                    d = f.rate if w.mode == WAITING else 1
-                else:
-                    d = 0
-                e = best[y] + max(0, d)
+                e = best[y] + max(0, step_span(f, u.r, w, k, 0, 0, 0)[0])
                 if w not in best:
                     out.append(w)
                     best[w] = e
@@ -414,12 +409,6 @@ class PathEncoding:
                     best[w] = e
                     todo.append(w)
         return out
-
-    def _lane(self, u: RobotPath, x: Local) -> list[int]:
-        f = self.f
-        cx, cy = f.rx[x.g], f.ry[x.g]
-        return [(cy + dy) * f.width + cx + dx for dx, dy in u.r.lanes[f.rdir[x.g]]
-                if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height]
 
     def _records(self, u: RobotPath) -> None:
         """A state with more than one outcome takes the one its record picks: a move (back
@@ -433,7 +422,7 @@ class PathEncoding:
             lo, hi, _s = u.graph.span[x]
             slo, shi = lo - f.rate + 1, hi
             sigma = u.sigma[x]
-            near = set(self._lane(u, x)) if x.mode in (INIT, READY, WAITING) else {
+            near = set(lane_cells(f, u.r, x.g)) if x.mode in (INIT, READY, WAITING) else {
                 f.cell(x.g - 1)}
             recs = [self._perceived_at(v, near, sigma, slo, shi) for v in self.robots
                     if v is not u]
@@ -465,7 +454,7 @@ class PathEncoding:
             # the cut is asked about
             late = u.t[x] > self.cut if hi > self.cut else z3.BoolVal(False)
             if x.mode in (INIT, READY, WAITING):
-                blocked = fast_or(*[seen[c] for c in self._lane(u, x) if c in seen])
+                blocked = fast_or(*[seen[c] for c in lane_cells(f, u.r, x.g) if c in seen])
                 for kind, _y, _b, var in outs:
                     self.add(z3.Implies(var, fast_or(late, blocked if kind in (WAIT, RECOVER)
                                                      else z3.Not(blocked))))
@@ -597,24 +586,7 @@ class PathEncoding:
         return out
 
     def spurious(self, m: z3.ModelRef) -> list[tuple[Hit, tuple[int, ...]]]:
-        """As the step unrolling's: the candidates the model uses only through a hull."""
-        def val(e: z3.ArithRef) -> int:
-            return int(m.eval(e, model_completion=True).as_long())
-
-        out: list[tuple[Hit, tuple[int, ...]]] = []
-        for hit in self.hits:
-            if not z3.is_true(m.eval(hit.guard, model_completion=True)):
-                continue
-            durations = hit.durations(val)
-            bases = [base for _st, base in hit.sides()]
-            cells = [self.cells.cell(hit.key, axis, bases[axis], d)
-                     for axis, d in enumerate(durations)]
-            if not hit.collides(cells, val):
-                continue
-            if hit.collides([(d, d) for d in durations], val):
-                return []
-            out.append((hit, durations))
-        return out
+        return spurious_hits(self.hits, self.cells, m)
 
 
 class PathBmc:
@@ -676,8 +648,8 @@ class PathBmc:
                 self.progress(f"z3 paths: the deadline passed while building the formula "
                               f"up to {cut} ms")
                 break
-            except TooWide as e:
-                stopped = "too wide"
+            except (TooWide, ValueError) as e:  # ValueError: a step that does not advance
+                stopped = "too wide"               # the rank (never seen; see local.rank)
                 self.progress(f"z3 paths: {e}: the step unrolling takes over")
                 break
             nodes = {u.r.id: len(u.graph.order) for u in enc.robots}

@@ -74,6 +74,7 @@ from tamodel.engines.local import (
     depth_to_cover,
     explore,
     explore_fleet,
+    lane_cells,
     rotation,
 )
 from tamodel.engines.results import (
@@ -509,20 +510,13 @@ class Encoding:
         r = u.r
         return lo, hi + max(r.turn) + (max(r.cross) + self.f.jitter + 1) // 2 + 1
 
-    def _lane(self, u: RobotUnrolling, x: Local) -> list[int]:
-        """The cells whose occupant blocks state x's next move."""
-        f = self.f
-        cx, cy = f.rx[x.g], f.ry[x.g]
-        return [(cy + dy) * f.width + cx + dx for dx, dy in u.r.lanes[f.rdir[x.g]]
-                if 0 <= cx + dx < f.width and 0 <= cy + dy < f.height]
-
     def _neighbourhood(self, u: RobotUnrolling, s: int) -> set[int]:
         """Cells whose occupant can block step s (lane of the next move, or the cell behind),
         for the states with more than one outcome (the others do not read the record)."""
         out: set[int] = set()
         for x in u.steps[s].reading:
             if x.mode in (INIT, READY, WAITING):
-                out.update(self._lane(u, x))
+                out.update(lane_cells(self.f, u.r, x.g))
             elif x.g > 0:
                 out.add(self.f.cell(x.g - 1))
         return out
@@ -610,7 +604,7 @@ class Encoding:
             if x not in st.reading:
                 continue
             if x.mode in (INIT, READY, WAITING):
-                blocked = any_seen(self._lane(u, x))
+                blocked = any_seen(lane_cells(self.f, u.r, x.g))
                 self.add(z3.Implies(e.var, blocked if e.kind in (WAIT, RECOVER)
                                     else z3.Not(blocked)))
             else:
@@ -894,28 +888,32 @@ class Encoding:
         return out
 
     def spurious(self, m: z3.ModelRef) -> list[tuple[Hit, tuple[int, ...]]]:
-        """The collision candidates the model uses only through a cell's hull: each with
-        the durations to isolate. Empty: the model's collision (if any) is exact."""
-        def val(e: z3.ArithRef) -> int:
-            return int(m.eval(e, model_completion=True).as_long())
-
-        out: list[tuple[Hit, tuple[int, ...]]] = []
-        for hit in self.hits:
-            if not z3.is_true(m.eval(hit.guard, model_completion=True)):
-                continue
-            durations = hit.durations(val)
-            bases = [base for _st, base in hit.sides()]
-            cells = [self.cells.cell(hit.key, axis, bases[axis], d)
-                     for axis, d in enumerate(durations)]
-            if not hit.collides(cells, val):
-                continue
-            if hit.collides([(d, d) for d in durations], val):  # one-duration hull: exact
-                return []
-            out.append((hit, durations))
-        return out
+        return spurious_hits(self.hits, self.cells, m)
 
 
 T = TypeVar("T")
+
+
+def spurious_hits(hits: list[Hit], cells: DurationCells, m: z3.ModelRef
+                  ) -> list[tuple[Hit, tuple[int, ...]]]:
+    """The collision candidates the model uses only through a duration cell's hull: each
+    with the durations to isolate. Empty: the model's collision (if any) is exact."""
+    def val(e: z3.ArithRef) -> int:
+        return int(m.eval(e, model_completion=True).as_long())
+
+    out: list[tuple[Hit, tuple[int, ...]]] = []
+    for hit in hits:
+        if not z3.is_true(m.eval(hit.guard, model_completion=True)):
+            continue
+        durations = hit.durations(val)
+        bases = [base for _st, base in hit.sides()]
+        got = [cells.cell(hit.key, axis, bases[axis], d) for axis, d in enumerate(durations)]
+        if not hit.collides(got, val):
+            continue
+        if hit.collides([(d, d) for d in durations], val):  # one-duration hull: exact
+            return []
+        out.append((hit, durations))
+    return out
 
 
 def livelock_verdict(f: FleetFacts, deadline: float | None) -> PropertyVerdict:
