@@ -24,6 +24,7 @@ from tamodel.engines.local import (
     explore,
     explore_fleet,
 )
+from tamodel.engines.paths import PathBmc
 from tamodel.engines.robot_facts import robot_facts
 from tamodel.engines.timestamps import TimestampBmc
 from tamodel.errors import InputError
@@ -40,7 +41,8 @@ def scenario(name: str) -> Any:
 # seeds 100..109 less the two slowest (6-14 s): the suite must stay fast
 @pytest.mark.parametrize("seed", [101, 103, 104, 105, 106, 107, 108, 109])
 def test_fixed_timing_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) -> None:  # noqa: F811
-    """Fixed phase, no jitter: z3 = explicit wherever both decide; violations replay."""
+    """Fixed phase, no jitter: both z3 engines = explicit wherever both decide;
+    violations replay."""
     doc = random_doc(seed, room / "room.yaml")
     doc["laser"]["phase"] = (seed * 37) % 140
     doc["timing"]["jitter"] = 0
@@ -50,14 +52,15 @@ def test_fixed_timing_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) 
     except InputError:
         pytest.skip("invalid draw")
     explicit = check(model, PROPS, "explicit", timeout=30)
-    z3 = TimestampBmc(model, PROPS).check_until(None, 15)
-    for p in PROPS:
-        e, z = explicit.properties[p].verdict, z3.properties[p].verdict
-        if e != "unknown" and z != "unknown":
-            assert z == e or {z, e} == {"holds", "proved"}, (seed, p, z, e, doc)
-        if z == "violated":
-            run = z3.properties[p].run
-            assert run is not None and any(v.property == p for v in run.violations)
+    for engine in (TimestampBmc, PathBmc):  # both z3 engines, one explicit answer
+        z3 = engine(model, PROPS).check_until(None, 15)
+        for p in PROPS:
+            e, z = explicit.properties[p].verdict, z3.properties[p].verdict
+            if e != "unknown" and z != "unknown":
+                assert z == e or {z, e} == {"holds", "proved"}, (engine, seed, p, z, e, doc)
+            if z == "violated":
+                run = z3.properties[p].run
+                assert run is not None and any(v.property == p for v in run.violations)
 
 
 def test_fleet_exploration_drops_blocking_that_cannot_happen_in_time() -> None:

@@ -1,12 +1,12 @@
-"""The path engine (tamodel.engines.paths) against the explicit engine, and its graphs.
+"""The path engine (tamodel.engines.paths): its graphs, its cuts, its state limit.
 
 The path engine encodes one path per robot through its timed control graph, one node
-per controller state. The differential test of tests/test_z3_timestamps.py compares it
-with exhaustive enumeration on the seeded symbolic-timing draws; these tests do so on
-fixed-timing draws (back-off choices only), check that the time-aware
-graphs drop blocking that cannot happen and keep blocking that does, that violations
-come from a cut before the horizon and replay, and that a graph past its state limit
-stops the engine as "too wide" (the dispatcher then runs the step unrolling).
+per controller state. The differential tests of tests/test_z3_timestamps.py and
+tests/test_z3_congest.py compare it with exhaustive enumeration on seeded draws with
+symbolic and with fixed timing; these tests check that the time-aware graphs drop
+blocking that cannot happen and keep blocking that does, that violations come from a
+cut before the horizon and replay, and that a graph past its state limit stops the
+engine as "too wide" (the dispatcher then runs the step unrolling).
 """
 
 from __future__ import annotations
@@ -14,14 +14,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import pytest
-from test_z3_timestamps import PROPS, load, random_doc, room  # noqa: F401  (room: fixture)
-
-from tamodel.engines.dispatch import check
 from tamodel.engines.local import FINAL, WAITING, graphs_up_to, rank
 from tamodel.engines.paths import PathBmc
 from tamodel.engines.robot_facts import robot_facts
-from tamodel.errors import InputError
 from tamodel.scenario_loader import load_scenario
 from tamodel.system import build_system
 
@@ -30,36 +25,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def scenario(name: str) -> Any:
     return build_system(load_scenario(ROOT / "scenarios" / f"{name}.yaml")).model
-
-
-def agree(model: Any, doc: dict[str, Any], budget: float) -> int:
-    """Both engines on every property; the number of verdicts both decided."""
-    explicit = check(model, PROPS, "explicit", timeout=30)
-    paths = PathBmc(model, PROPS).check_until(None, budget)
-    compared = 0
-    for p in PROPS:
-        e, z = explicit.properties[p].verdict, paths.properties[p].verdict
-        if e != "unknown" and z != "unknown":
-            compared += 1
-            assert z == e or {z, e} == {"holds", "proved"}, (p, z, e, doc)
-        if z == "violated":  # replayed by the interpreter inside the engine
-            run = paths.properties[p].run
-            assert run is not None and any(v.property == p for v in run.violations)
-    return compared
-
-
-@pytest.mark.parametrize("seed", [101, 104, 106, 108])
-def test_fixed_timing_paths_equal_explicit(seed: int, room: Path, tmp_path: Path  # noqa: F811
-                                           ) -> None:
-    doc = random_doc(seed, room / "room.yaml")
-    doc["laser"]["phase"] = (seed * 37) % 140
-    doc["timing"]["jitter"] = 0
-    doc["recovery"]["backoff_steps"] = [1, 2]
-    try:
-        model = load(doc, tmp_path).model
-    except InputError:
-        pytest.skip("invalid draw")
-    assert agree(model, doc, 15) >= 4
 
 
 def test_graphs_hold_each_state_once_and_drop_blocking_that_cannot_happen() -> None:

@@ -69,11 +69,13 @@ from tamodel.engines.robot_facts import FleetFacts, RobotFacts, robot_facts
 from tamodel.engines.timestamps import (
     JITTER_ENUM,
     Hit,
+    SolverCalls,
     _around,
     _by_cell,
     _meets,
     livelock_verdict,
     member,
+    seen_cells,
     spurious_hits,
     zmax,
     zmin,
@@ -437,18 +439,9 @@ class PathEncoding:
                         fast_and(u.vis[w], u.ps[w] <= sigma, sigma < u.pe[w]))
                     heads.setdefault(w.head, []).append(
                         fast_and(u.vis[w], u.hs[w] <= sigma, sigma < u.he[w]))
-                own_at = [(c % f.width, c // f.width, self.define("own", fast_or(*ts)))
-                          for c, ts in own.items()]
-                head_at = [(h, self.define("head", fast_or(*ts))) for h, ts in heads.items()]
-                for c, rec in recorded.items():
-                    cx, cy = c % f.width, c // f.width
-                    terms = []
-                    for h, hv in head_at:
-                        vis = self._vis[h]
-                        cells = [ov for ox, oy, ov in own_at if (cx - ox, cy - oy) in vis]
-                        if cells:
-                            terms.append(fast_and(hv, fast_or(*cells)))
-                    seen[c] = self.define("seen", fast_and(rec, fast_or(*terms)))
+                seen = seen_cells(recorded, {c: fast_or(*ts) for c, ts in own.items()},
+                                  {h: fast_or(*ts) for h, ts in heads.items()}, self._vis,
+                                  f.width, self.define)
             # a decision after the cut takes any of its edges: its graph was explored
             # with the records up to the cut only (`explore_graph`), and nothing after
             # the cut is asked about
@@ -589,7 +582,7 @@ class PathEncoding:
         return spurious_hits(self.hits, self.cells, m)
 
 
-class PathBmc:
+class PathBmc(SolverCalls):
     """`--engine z3` on acyclic control graphs: violations up to doubling cuts, then the
     horizon (complete)."""
 
@@ -694,39 +687,9 @@ class PathBmc:
 
     def _solve(self, enc: PathEncoding, name: str, term: z3.BoolRef, deadline: float | None
                ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
-        r, solver = self._check(enc.constraints, term, deadline)
-        while name == "no_collision" and r == z3.sat:
-            spurious = enc.spurious(solver.model())
-            if not spurious:
-                break
-            for hit, durations in spurious:
-                for axis, d in enumerate(durations):
-                    self.cells.isolate(hit.key, axis, d)
-            self.progress(f"  no_collision: {len(spurious)} collision(s) only in a jitter "
-                          f"hull; {self.cells.refinements} duration cut(s) so far, again")
-            enc.tick()
-            r, solver = self._check(enc.constraints, enc.no_collision(), deadline)
-        return r, solver
-
-    def _check(self, base: list[z3.BoolRef], term: z3.BoolRef, deadline: float | None
-               ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
-        solver = z3.SolverFor("QF_LIA")
-        if self.dl:
-            solver.set("arith.solver", 3)
-        if z3.is_false(term):
-            return z3.unsat, solver
-        if deadline is not None:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return None, solver
-            solver.set("timeout", max(1, int(left * 1000)))
-        solver.add(*base)
-        solver.add(term)
-        self.calls += 1
-        ts = time.perf_counter()
-        r = solver.check()
-        self.solver_s += time.perf_counter() - ts
-        return (None if r == z3.unknown else r), solver
+        if name != "no_collision":
+            return self._check(enc.constraints, term, deadline)
+        return self._refined(enc, enc.constraints, term, enc.no_collision, deadline)
 
     def _counterexample(self, enc: PathEncoding, m: z3.ModelRef, name: str) -> PropertyVerdict:
         """The model's choices along each robot's path, re-run in the interpreter."""

@@ -583,18 +583,7 @@ class Encoding:
                                u.cells)
             by_head = _at_scan(self._perceived(u, sigma, sig_lo, sig_hi, s, lambda q: True,
                                                head=True), u.heads)
-            own = [(c % f.width, c // f.width, self.define("own", v))
-                   for c, v in by_cell.items()]
-            heads = [(h, self.define("head", v)) for h, v in by_head.items()]
-            for c, rec in recorded.items():
-                cx, cy = c % f.width, c // f.width
-                terms = []
-                for h, hv in heads:
-                    vis = self._vis[h]
-                    cells = [ov for ox, oy, ov in own if (cx - ox, cy - oy) in vis]
-                    if cells:
-                        terms.append(fast_and(hv, fast_or(*cells)))
-                seen[c] = self.define("seen", fast_and(rec, fast_or(*terms)))
+            seen = seen_cells(recorded, by_cell, by_head, self._vis, f.width, self.define)
 
         def any_seen(cells: Iterable[int]) -> z3.BoolRef:
             return fast_or(*[seen[c] for c in cells if c in seen])
@@ -894,6 +883,26 @@ class Encoding:
 T = TypeVar("T")
 
 
+def seen_cells(recorded: dict[int, z3.BoolRef], own: dict[int, z3.BoolRef],
+               heads: dict[int, z3.BoolRef], vis: list[set[tuple[int, int]]], width: int,
+               define: Callable[[str, z3.BoolRef], z3.BoolRef]) -> dict[int, z3.BoolRef]:
+    """Per recorded cell: the scan saw the robot recorded there — recorded, and visible
+    from the scanning robot's own cell and heading at the scan (`own`, `heads`: one
+    term per cell, per heading; `vis[h]`: the offsets visible with heading h)."""
+    own_at = [(c % width, c // width, define("own", v)) for c, v in own.items()]
+    head_at = [(h, define("head", v)) for h, v in heads.items()]
+    out = {}
+    for c, rec in recorded.items():
+        cx, cy = c % width, c // width
+        terms = []
+        for h, hv in head_at:
+            cells = [ov for ox, oy, ov in own_at if (cx - ox, cy - oy) in vis[h]]
+            if cells:
+                terms.append(fast_and(hv, fast_or(*cells)))
+        out[c] = define("seen", fast_and(rec, fast_or(*terms)))
+    return out
+
+
 def spurious_hits(hits: list[Hit], cells: DurationCells, m: z3.ModelRef
                   ) -> list[tuple[Hit, tuple[int, ...]]]:
     """The collision candidates the model uses only through a duration cell's hull: each
@@ -1028,7 +1037,67 @@ class Query:
     term: z3.BoolRef
 
 
-class TimestampBmc:
+class Refinable(Protocol):
+    """An encoding whose no_collision models can be re-tested exactly (`spurious`)."""
+
+    def spurious(self, m: z3.ModelRef) -> list[tuple[Hit, tuple[int, ...]]]: ...
+
+    def tick(self) -> None: ...
+
+
+class SolverCalls:
+    """What both z3 encodings' engines share: one fresh solver per query, and the jitter
+    hulls' refinement loop."""
+
+    calls: int
+    solver_s: float
+    dl: bool  # the current formula is in difference logic
+    cells: DurationCells
+    progress: Callable[[str], None]
+
+    def _check(self, base: list[z3.BoolRef], term: z3.BoolRef, deadline: float | None
+               ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
+        """sat/unsat of `term` under `base` (None: out of time), and the solver."""
+        solver = z3.SolverFor("QF_LIA")
+        if self.dl:  # the dense difference-logic solver: measured 3-5x faster (DESIGN-NOTES)
+            solver.set("arith.solver", 3)
+        if z3.is_false(term):
+            return z3.unsat, solver
+        if deadline is not None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None, solver
+            solver.set("timeout", max(1, int(left * 1000)))
+        solver.add(*base)
+        solver.add(term)
+        self.calls += 1
+        ts = time.perf_counter()
+        r = solver.check()
+        self.solver_s += time.perf_counter() - ts
+        return (None if r == z3.unknown else r), solver
+
+    def _refined(self, enc: Refinable, base: list[z3.BoolRef], term: z3.BoolRef,
+                 rebuild: Callable[[], z3.BoolRef], deadline: float | None
+                 ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
+        """`_check` of a no_collision term, refined until its model's collision is exact
+        (the cells of the durations it used only through a hull are cut, the term rebuilt
+        by `rebuild`)."""
+        r, solver = self._check(base, term, deadline)
+        while r == z3.sat:
+            spurious = enc.spurious(solver.model())
+            if not spurious:
+                break
+            for hit, durations in spurious:
+                for axis, d in enumerate(durations):
+                    self.cells.isolate(hit.key, axis, d)
+            self.progress(f"  no_collision: {len(spurious)} collision(s) only in a jitter "
+                          f"hull; {self.cells.refinements} duration cut(s) so far, again")
+            enc.tick()
+            r, solver = self._check(base, rebuild(), deadline)
+        return r, solver
+
+
+class TimestampBmc(SolverCalls):
     """`--engine z3`: per-robot timestamp BMC, deepening until the horizon is covered."""
 
     def __init__(self, model: Model, properties: Sequence[str], horizon: int | None = None,
@@ -1205,42 +1274,9 @@ class TimestampBmc:
 
     def _solve(self, enc: Encoding, base: list[z3.BoolRef], q: Query, deadline: float | None
                ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
-        """`_check`; for no_collision, refined until its model is exact."""
-        r, solver = self._check(base, q.term, deadline)
-        while q.name == "no_collision" and r == z3.sat:
-            spurious = enc.spurious(solver.model())
-            if not spurious:
-                break
-            for hit, durations in spurious:
-                for axis, d in enumerate(durations):
-                    self.cells.isolate(hit.key, axis, d)
-            self.progress(f"  no_collision: {len(spurious)} collision(s) only in a jitter "
-                          f"hull; {self.cells.refinements} duration cut(s) so far, again")
-            enc.tick()
-            q = Query(q.name, enc.no_collision())
-            r, solver = self._check(base, q.term, deadline)
-        return r, solver
-
-    def _check(self, base: list[z3.BoolRef], term: z3.BoolRef, deadline: float | None
-               ) -> tuple[z3.CheckSatResult | None, z3.Solver]:
-        """sat/unsat of `term` under the unrolling (None: out of time), and the solver."""
-        solver = z3.SolverFor("QF_LIA")
-        if self.dl:  # the dense difference-logic solver: measured 3-5x faster (DESIGN-NOTES)
-            solver.set("arith.solver", 3)
-        if z3.is_false(term):
-            return z3.unsat, solver
-        if deadline is not None:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return None, solver
-            solver.set("timeout", max(1, int(left * 1000)))
-        solver.add(*base)
-        solver.add(term)
-        self.calls += 1
-        ts = time.perf_counter()
-        r = solver.check()
-        self.solver_s += time.perf_counter() - ts
-        return (None if r == z3.unknown else r), solver
+        if q.name != "no_collision":
+            return self._check(base, q.term, deadline)
+        return self._refined(enc, base, q.term, enc.no_collision, deadline)
 
     def _counterexample(self, enc: Encoding, m: z3.ModelRef, name: str,
                         depths: dict[str, int]) -> PropertyVerdict:
