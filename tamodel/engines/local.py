@@ -413,7 +413,7 @@ class Graph:
     for a frozen one (earliest decision after `cut`: it stays, as in `successors`);
     `order` is topological (by `rank`). Where the step layers (`explore`) hold a state
     once per step index it can occur at, the graph holds it once: measured on
-    thesis-nonworking-noisy cut at 5 s, 4,316 states against 61,463 (state, step)
+    thesis-nonworking-noisy cut at 5 s, 2,413 states against 61,463 (state, step)
     pairs."""
 
     span: dict[Local, tuple[int, int, int]]

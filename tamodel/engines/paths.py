@@ -5,7 +5,7 @@ advances `rank`), so a run of a robot is one path through it and visits each sta
 most once. The encoding therefore has one Boolean and one decision time per *state*,
 not per (step, state) as the step unrolling (tamodel.engines.timestamps) has: a state
 reachable after 3, 4, ... 40 decisions is one node, not 38 (thesis-nonworking-noisy cut
-at 5 s: 2,516 nodes against 61,463 step-states; random-32-32-10-n4: 237 nodes against
+at 5 s: 2,413 nodes against 61,463 step-states; random-32-32-10-n4: 237 nodes against
 257,903 constraints). Flow constraints make the taken edges one path from the start
 (a visited state takes exactly one of its edges; a visited state other than the start
 is entered by exactly one taken edge, which acyclicity makes a single path). The path
@@ -44,9 +44,7 @@ from tamodel.collision_windows import crossing_hull, still_collides, still_hull
 from tamodel.engines.duration_cells import DurationCells
 from tamodel.engines.local import (
     BACK,
-    BACKING,
     DONE,
-    FINAL,
     INIT,
     MOVE,
     READY,
@@ -724,4 +722,4 @@ class PathBmc(SolverCalls):
         return replay_counterexample(self.model, name, steps, choices, self.horizon, ENGINE)
 
 
-__all__ = ["ENGINE", "PathBmc", "PathEncoding", "BACKING", "FINAL", "WAITING"]
+__all__ = ["ENGINE", "MAX_STATES", "PathBmc", "PathEncoding"]
