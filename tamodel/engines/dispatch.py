@@ -4,7 +4,7 @@
   where choices are few. It decides deterministic scenarios and small ones.
 * z3 — Z3 with symbolic time, scan phases and jitter as solver variables. First over
   each robot's timed control graph (tamodel.engines.paths: one path per robot, one
-  node per controller state, violations asked up to doubling cuts, complete at the
+  node per controller state, violations asked up to growing time cuts, complete at the
   horizon); when the graphs grow too wide (their per-state time spans merge every
   path), the step unrolling (tamodel.engines.timestamps: every robot unrolled along its
   own decisions, deepened until every run is covered to the horizon) takes over for
@@ -105,7 +105,7 @@ def symbolic_time(model: Model, properties: Sequence[str], horizon: int,
 
     Measured (docs/performance.md): the paths decide random-32-32-10-n4 in 4 s (the
     steps: 86 s) and the differential seeds in 11 s (25 s); thesis-follow-noisy's
-    graphs reach 21,000 states by 8.7 s, where the steps prove it in 6 s."""
+    graphs reach 19,339 states of r2 by 8.7 s, where the steps prove it in 6 s."""
     started = time.monotonic()
     if depth is not None:  # a depth bound is the step unrolling's (the paths have none)
         return TimestampBmc(model, properties, horizon, say).check_until(depth, timeout)
