@@ -425,6 +425,14 @@ class Graph:
     def frozen(self, x: Local) -> bool:
         return x.mode != FINAL and not self.out[x]
 
+    def longest(self) -> int:
+        """Decisions on the longest path from the start (the depth it stands for)."""
+        best = {x: 0 for x in self.order}
+        for x in self.order:  # topological
+            for _k, y, _b in self.out[x]:
+                best[y] = max(best[y], best[x] + 1)
+        return max(best.values())
+
 
 class TooWide(Exception):
     """A timed graph grew past its state limit."""

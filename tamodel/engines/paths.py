@@ -667,19 +667,22 @@ class PathBmc(SolverCalls):
                 covered = True
                 break
             cut = max(cut + step, cut * 3 // 2)
+        # the depth a path stands for: the most decisions any robot's graph allows
+        depth = max((g.longest() for g in graphs.values()), default=0) if graphs else 0
         for name in self.props:
             if name in verdicts:
                 continue
             if covered and name in open_props:
                 verdicts[name] = PropertyVerdict(
                     name, "holds", None, "horizon", detail=f"proved for the horizon "
-                    f"{self.horizon} ms: every robot's whole timed control graph up to it")
+                    f"{self.horizon} ms: every robot's whole timed control graph up to it "
+                    f"(paths of up to {depth} decisions)")
             else:
                 verdicts[name] = PropertyVerdict(
                     name, "unknown", None, "depth", detail=f"{stopped or 'stopped'} with "
                     f"runs up to {cut} ms checked")
         stats["duration_cuts"] = self.cells.refinements
-        return CheckResult({p: verdicts[p] for p in self.props}, 0, self.horizon, covered,
+        return CheckResult({p: verdicts[p] for p in self.props}, depth, self.horizon, covered,
                            ENGINE, self.calls, self.solver_s, time.monotonic() - t0, stopped,
                            stats)
 
