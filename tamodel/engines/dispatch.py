@@ -115,12 +115,7 @@ def symbolic_time(model: Model, properties: Sequence[str], horizon: int,
     if first.stopped != "too wide" or not open_props or left <= 0.5:
         return first
     second = TimestampBmc(model, open_props, horizon, say).check_until(depth, left)
-    verdicts = {p: second.properties[p] if p in open_props else first.properties[p]
-                for p in properties}
-    return CheckResult(verdicts, second.depth, horizon, second.covered, "z3",
-                       first.solver_calls + second.solver_calls,
-                       first.solver_s + second.solver_s, time.monotonic() - started,
-                       second.stopped, {"paths": first.stats, "timestamps": second.stats})
+    return _then(first, second, properties, horizon, started, ("paths", "timestamps"))
 
 
 def _symbolic_timing(model: Model) -> bool:
@@ -131,10 +126,11 @@ def _symbolic_timing(model: Model) -> bool:
 
 def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | None,
         horizon: int, say: Callable[[str], None]) -> CheckResult:
-    """`--engine z3`: the timestamp engine, after the instant unrolling where that is faster."""
+    """`--engine z3`: the symbolic-time engines, after the instant unrolling where the
+    timing is fixed."""
     started = time.monotonic()
     if _symbolic_timing(model) or properties == ["no_livelock"]:
-        say(f"z3 with symbolic time (per-robot timestamps) up to {horizon} ms")
+        say(f"z3 with symbolic time up to {horizon} ms")
         return symbolic_time(model, properties, horizon, say, depth, timeout)
     say(f"z3 BMC up to {horizon} ms (fixed timing: the instant unrolling first)")
     bounded = [p for p in properties if p != "no_livelock"]
@@ -147,15 +143,23 @@ def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | No
     if not open_props:
         return first
     left = max(0.5, timeout - (time.monotonic() - started))
-    say("z3 with symbolic time (per-robot timestamps) for " + ", ".join(open_props))
+    say("z3 with symbolic time for " + ", ".join(open_props))
     second = symbolic_time(model, open_props, horizon, say, depth, left)
-    verdicts = {p: second.properties[p] if p in open_props else first.properties[p]
+    return _then(first, second, properties, horizon, started,
+                 ("instant_unrolling", "timestamps"))
+
+
+def _then(first: CheckResult, second: CheckResult, properties: Sequence[str], horizon: int,
+          started: float, names: tuple[str, str]) -> CheckResult:
+    """One z3 result of two engines run one after the other: the second's verdicts for
+    the properties it was asked, the first's for the others; `names` label their stats."""
+    verdicts = {p: second.properties[p] if p in second.properties else first.properties[p]
                 for p in properties}
     return CheckResult(verdicts, max(first.depth, second.depth), horizon,
                        first.covered or second.covered, "z3", first.solver_calls +
                        second.solver_calls, first.solver_s + second.solver_s,
                        time.monotonic() - started, second.stopped,
-                       {"instant_unrolling": first.stats, "timestamps": second.stats})
+                       {names[0]: first.stats, names[1]: second.stats})
 
 
 PROVE_ENGINES = ("invariant", "explicit", "k-induction")

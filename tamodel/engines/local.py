@@ -11,6 +11,7 @@ graph's acyclicity proves no_livelock (every robot's run is finite: DESIGN-NOTES
 
 from __future__ import annotations
 
+import heapq
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -152,18 +153,21 @@ class Layers:
 
 class Occupancy:
     """When each robot can be *perceived* in each cell: merged time intervals per
-    (robot, cell), from its layers' time spans: from the half event of the move into
-    the cell (at least half a crossing before the earliest arrival) to the half event of
-    the move out (at most a turn and half a crossing after the latest decision). After
-    its last explored layer a robot may be anywhere in its route tree. An
-    over-approximation of every run, so a record it rules out is never seen."""
+    (robot, cell), from the time spans of its layers (`of_layers`) or of its timed graph
+    (`of_graphs`): from the half event of the move into the cell (at least half a
+    crossing before the earliest arrival) to the half event of the move out (at most a
+    turn and half a crossing after the latest decision). An over-approximation of every
+    run, so a record it rules out is never seen."""
 
-    def __init__(self, f: FleetFacts, layers: dict[str, Layers]) -> None:
-        self.where: dict[str, dict[int, list[tuple[int, int]]]] = {}
+    def __init__(self, where: dict[str, dict[int, list[tuple[int, int]]]]) -> None:
+        self.where = where
+
+    @classmethod
+    def of_layers(cls, f: FleetFacts, layers: dict[str, Layers]) -> Occupancy:
+        """After its last explored layer a robot may be anywhere in its route tree."""
+        where = {}
         for r in f.robots:
             lay = layers[r.id]
-            # perceived from the half event of the move into the cell (>= arrival - half
-            # a crossing) to the half event of the move out (<= the decision + turn + half)
             pad_in, pad = perception_pads(f, r)
             raw: dict[int, list[tuple[int, int]]] = {}
             last = len(lay.spans) - 1
@@ -172,11 +176,37 @@ class Occupancy:
                     end = INF if x.mode == FINAL or q == last else hi + pad
                     raw.setdefault(f.cell(x.g), []).append((since - pad_in, end))
             tail = min((v[0] for v in lay.spans[last].values()), default=0) - pad
-            for b in f.collision.bodies:
-                if b.robot == r.id:
-                    for cx, cy in b.cells:
-                        raw.setdefault(cy * f.width + cx, []).append((tail, INF))
-            self.where[r.id] = {c: _merge(iv) for c, iv in raw.items()}
+            _anywhere(f, r.id, raw, tail)
+            where[r.id] = {c: _merge(iv) for c, iv in raw.items()}
+        return cls(where)
+
+    @classmethod
+    def of_graphs(cls, f: FleetFacts, graphs: dict[str, Graph], tail: bool = False
+                  ) -> Occupancy:
+        """Right for every time up to the graphs' cut: a graph holds every state whose
+        decision can come by its cut, and a robot is perceived only in its states' cells
+        (a final or frozen state until forever). With `tail` (for a later, larger cut) a
+        robot may also be anywhere in its route tree after the cut (from a turn and half
+        a crossing before it)."""
+        where = {}
+        for r in f.robots:
+            g = graphs[r.id]
+            pad_in, pad = perception_pads(f, r)
+            raw: dict[int, list[tuple[int, int]]] = {}
+            for x, (_lo, hi, since) in g.span.items():
+                end = INF if not g.out[x] else hi + pad
+                raw.setdefault(f.cell(x.g), []).append((since - pad_in, end))
+            if tail and g.cut is not None:
+                _anywhere(f, r.id, raw, g.cut - pad)
+            where[r.id] = {c: _merge(iv) for c, iv in raw.items()}
+        return cls(where)
+
+    def gate(self, f: FleetFacts, r: RobotFacts, g: int, lane: list[int], lo: int, hi: int
+             ) -> tuple[bool, bool]:
+        """(the lane may be recorded blocked, the cell behind may be recorded occupied)
+        for decisions of r at position g in [lo, hi] (their scans from lo - rate on)."""
+        return (self.seen(r.id, lane, lo - f.rate, hi),
+                g == 0 or self.seen(r.id, [f.cell(g - 1)], lo - f.rate, hi))
 
     def seen(self, rid: str, cells: Iterable[int], lo: int, hi: int) -> bool:
         """Some robot other than rid can be perceived in one of `cells` during [lo, hi]."""
@@ -191,6 +221,15 @@ class Occupancy:
 
 
 INF = 10**12
+
+
+def _anywhere(f: FleetFacts, rid: str, raw: dict[int, list[tuple[int, int]]], start: int
+              ) -> None:
+    """Robot rid may be perceived anywhere in its route tree from `start` on."""
+    for b in f.collision.bodies:
+        if b.robot == rid:
+            for cx, cy in b.cells:
+                raw.setdefault(cy * f.width + cx, []).append((start, INF))
 
 
 def _merge(iv: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -222,7 +261,7 @@ def explore_fleet(f: FleetFacts, depths: dict[str, int], deadline: float | None 
     layers = {r.id: explore(f, r, depths[r.id], deadline=deadline, cut=cut)
               for r in f.robots}
     for _ in range(rounds):
-        occ = Occupancy(f, layers)
+        occ = Occupancy.of_layers(f, layers)
         nxt = {r.id: explore(f, r, depths[r.id], deadline=deadline, occupancy=occ, cut=cut)
                for r in f.robots}
         same = all(nxt[k].states == layers[k].states and nxt[k].gates == layers[k].gates
@@ -239,7 +278,7 @@ def depth_to_cover(f: FleetFacts, r: RobotFacts, layers: dict[str, Layers], hori
     others' whereabouts from `layers`) is final or past the horizon: an unrolling that
     deep covers r to the horizon (`cap` if none up to it). Sound, as the layers
     over-approximate every run."""
-    lay = explore(f, r, cap, deadline=deadline, occupancy=Occupancy(f, layers),
+    lay = explore(f, r, cap, deadline=deadline, occupancy=Occupancy.of_layers(f, layers),
                   horizon=horizon)
     return len(lay.states) - 1
 
@@ -272,10 +311,7 @@ def explore(f: FleetFacts, r: RobotFacts, depth: int, graph: bool = False,
                 old = by_g.get(x.g)
                 by_g[x.g] = (lo, hi) if old is None else (min(old[0], lo), max(old[1], hi))
             for g, (lo, hi) in by_g.items():
-                lane = lane_cells(f, r, g)
-                window = (lo - f.rate, hi)
-                gate[g] = (occupancy.seen(r.id, lane, *window),
-                           g == 0 or occupancy.seen(r.id, [f.cell(g - 1)], *window))
+                gate[g] = occupancy.gate(f, r, g, lane_cells(f, r, g), lo, hi)
         gates.append(gate)
         if len(layers) > depth or (horizon is not None and all(
                 x.mode == FINAL or lo > horizon for x, (lo, _h, _s) in spans[-1].items())):
@@ -445,8 +481,6 @@ def explore_graph(f: FleetFacts, r: RobotFacts, occupancy: Occupancy | None = No
     its complete time span (`step_span`); with `occupancy`, a record can block (the
     cell behind be occupied) only when another robot can be perceived there during the
     state's scan window (as `explore` does per layer)."""
-    import heapq
-
     s0 = Local(INIT, r.start_g, r.start_g, r.head0)
     others = others_cells(f, r)
     span = {s0: _span0(f, r, {s0})[s0]}
@@ -471,9 +505,7 @@ def explore_graph(f: FleetFacts, r: RobotFacts, occupancy: Occupancy | None = No
                 lane = lanes[x.g] = lane_cells(f, r, x.g)
             # a decision after the cut may take any edge (the encoding does not read its
             # record), so only the scans up to the cut matter here
-            window = (lo - f.rate, hi if cut is None else min(hi, cut))
-            gate = (occupancy.seen(r.id, lane, *window),
-                    x.g == 0 or occupancy.seen(r.id, [f.cell(x.g - 1)], *window))
+            gate = occupancy.gate(f, r, x.g, lane, lo, hi if cut is None else min(hi, cut))
         frozen = cut is not None and lo > cut
         steps = [] if x.mode == FINAL or frozen else list(
             successors(f, r, x, others, gate))
@@ -492,32 +524,6 @@ def explore_graph(f: FleetFacts, r: RobotFacts, occupancy: Occupancy | None = No
     return Graph(span, out, order, cut, s0)
 
 
-def graph_occupancy(f: FleetFacts, graphs: dict[str, Graph], tail: bool = False
-                    ) -> Occupancy:
-    """`Occupancy` from the robots' timed graphs, right for every time up to their cut:
-    a graph holds every state whose decision can come by its cut, and a robot is
-    perceived only in its states' cells (from the half event into the cell to the half
-    event out; a final or frozen state until forever). With `tail` (for a later, larger
-    cut) a robot may also be anywhere in its route tree after the cut (from a turn and
-    half a crossing before it)."""
-    occ = Occupancy.__new__(Occupancy)
-    occ.where = {}
-    for r in f.robots:
-        g = graphs[r.id]
-        pad_in, pad = perception_pads(f, r)
-        raw: dict[int, list[tuple[int, int]]] = {}
-        for x, (_lo, hi, since) in g.span.items():
-            end = INF if not g.out[x] else hi + pad
-            raw.setdefault(f.cell(x.g), []).append((since - pad_in, end))
-        if tail and g.cut is not None:
-            for b in f.collision.bodies:
-                if b.robot == r.id:
-                    for cx, cy in b.cells:
-                        raw.setdefault(cy * f.width + cx, []).append((g.cut - pad, INF))
-        occ.where[r.id] = {c: _merge(iv) for c, iv in raw.items()}
-    return occ
-
-
 def explore_graphs(f: FleetFacts, cut: int | None, deadline: float | None = None,
                    rounds: int = 6, start: dict[str, Graph] | None = None,
                    limit: int | None = None) -> dict[str, Graph]:
@@ -529,11 +535,11 @@ def explore_graphs(f: FleetFacts, cut: int | None, deadline: float | None = None
     over-approximates every run up to `cut`, so any round is sound. Round 0 without
     `start` is the costly one (every gate open: random-32-32-10-n4 at the horizon, 8 s
     for a fixpoint of 237 states), so callers grow the cut in steps (`graphs_up_to`)."""
-    occ0 = None if start is None else graph_occupancy(f, start, tail=True)
+    occ0 = None if start is None else Occupancy.of_graphs(f, start, tail=True)
     graphs = {r.id: explore_graph(f, r, occ0, cut, deadline, limit) for r in f.robots}
     best = graphs
     for _ in range(rounds):
-        occ = graph_occupancy(f, graphs)
+        occ = Occupancy.of_graphs(f, graphs)
         nxt = {r.id: explore_graph(f, r, occ, cut, deadline, limit) for r in f.robots}
         same = all(nxt[k].out == graphs[k].out for k in graphs)
         graphs = nxt
@@ -555,7 +561,7 @@ def graphs_up_to(f: FleetFacts, cut: int, step: int, deadline: float | None = No
                  start: dict[str, Graph] | None = None, limit: int | None = None
                  ) -> dict[str, Graph]:
     """`explore_graphs` at cut, reached through cuts `step` apart, each fixpoint starting
-    from the one before (sound: see `graph_occupancy`); TooWide past `limit` states of
+    from the one before (sound: see `Occupancy.of_graphs`); TooWide past `limit` states of
     one robot in any round."""
     graphs = start
     c = step if start is None else min(cut, max(g.cut or 0 for g in start.values()) + step)

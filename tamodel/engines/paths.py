@@ -66,6 +66,7 @@ from tamodel.engines.results import CheckResult, OutOfTime, PropertyVerdict, rep
 from tamodel.engines.robot_facts import FleetFacts, RobotFacts, robot_facts
 from tamodel.engines.timestamps import (
     JITTER_ENUM,
+    Formula,
     Hit,
     SolverCalls,
     _around,
@@ -73,6 +74,7 @@ from tamodel.engines.timestamps import (
     _meets,
     livelock_verdict,
     member,
+    on_scan,
     seen_cells,
     spurious_hits,
     zmax,
@@ -85,6 +87,7 @@ from tamodel.trace import Choice
 
 ENGINE = "z3"
 BIG = 10**9
+Bounds = tuple[int, int, int, int]  # a state's PS low, PE high, standing low, standing high
 # beyond this many states of one robot's graph the per-state spans have grown too loose
 # (every path's times merged) and the step unrolling's per-step spans win:
 # thesis-follow-noisy reaches 19,339 states of r2 by 8.7 s where the step unrolling
@@ -166,15 +169,14 @@ class RobotPath:
         return not self.graph.out[x]
 
 
-class PathEncoding:
+class PathEncoding(Formula):
     """The fleet's paths in one solver, up to `cut`, and the property queries over them."""
 
     def __init__(self, model: Model, f: FleetFacts, graphs: dict[str, Graph], cut: int,
                  deadline: float | None = None, cells: DurationCells | None = None) -> None:
-        self.model, self.f, self.cut, self.deadline = model, f, cut, deadline
+        super().__init__(deadline)
+        self.model, self.f, self.cut = model, f, cut
         self.cells = cells or DurationCells(f.jitter)
-        self.constraints: list[z3.BoolRef] = []
-        self.defined = 0
         self.dl = True
         self.hits: list[Hit] = []
         self._vis = [set(v) for v in f.vis]
@@ -184,25 +186,16 @@ class PathEncoding:
             self._timing(u)
         for u in self.robots:
             self._pieces(u)
-        self._index = {u.r.id: self._cells_index(u) for u in self.robots}
+        # per robot: its states by cell with the static bounds of their pieces, once (the
+        # records read them by cell id, no_collision's pairs by cell coordinates)
+        self._index: dict[str, dict[int, list[tuple[Local, Bounds]]]] = {}
+        self._stands: dict[str, dict[tuple[int, int], list[tuple[Local, Bounds]]]] = {}
+        for u in self.robots:
+            states = [(x, self._bounds(u, x)) for x in u.graph.order]
+            self._index[u.r.id] = _by_cell(states, lambda xb: f.cell(xb[0].g))
+            self._stands[u.r.id] = _by_cell(states, lambda xb: (f.rx[xb[0].g], f.ry[xb[0].g]))
         for u in self.robots:
             self._records(u)
-
-    # -- shared -----------------------------------------------------------------------------
-    def tick(self) -> None:
-        if self.deadline is not None and time.monotonic() > self.deadline:
-            raise OutOfTime
-
-    def add(self, *cs: z3.BoolRef | bool) -> None:
-        self.constraints.extend(z3.BoolVal(c) if isinstance(c, bool) else c for c in cs)
-
-    def define(self, name: str, term: z3.BoolRef) -> z3.BoolRef:
-        if z3.is_true(term) or z3.is_false(term) or z3.is_const(term):
-            return term
-        self.defined += 1
-        v = z3.Bool(f"d{self.defined}_{name}")
-        self.add(v == term)
-        return v
 
     # -- one robot's path ---------------------------------------------------------------------
     def _flow(self, u: RobotPath) -> None:
@@ -228,20 +221,19 @@ class PathEncoding:
             if u.terminal(x):
                 continue
             i = u.index[x]
-            sigma = self._scan_instant(u, f"sg{i}", lo - rate, hi)
-            u.sigma[x] = sigma
-            self.add(sigma <= tx, tx < sigma + rate)
+            sigma = u.sigma[x] = z3.Int(f"{u.p}sg{i}")
+            self.add(on_scan(f, u.phase, sigma, lo - rate, hi), sigma <= tx, tx < sigma + rate)
             for kind, y, _b, var in u.out(x):
                 ty = u.t[y]
                 if kind in (MOVE, BACK):
-                    m = self._move(u, x, kind, y)
-                    m.edges.append(var)
                     turn = r.turn[rotation(x.head, f.rdir[x.g])] if kind == MOVE else 0
+                    m = self._move(u, x, kind, y, turn)
+                    m.edges.append(var)
                     self.add(z3.Implies(var, m.cs - tx == turn))
                     if f.scan_first and kind == MOVE:
                         ylo, yhi, _s = u.graph.span[y]
                         self.add(z3.Implies(var, fast_and(
-                            self._on_scan(u, ty, ylo, yhi), ty >= m.arr, ty - rate < m.arr)))
+                            on_scan(f, u.phase, ty, ylo, yhi), ty >= m.arr, ty - rate < m.arr)))
                     else:
                         self.add(z3.Implies(var, ty == m.arr))
                 elif kind == WAIT or (kind == REPLAN and f.scan_first):
@@ -252,11 +244,11 @@ class PathEncoding:
             self.add(m.taken == fast_or(*m.edges))
             self._durations(u, m)
 
-    def _move(self, u: RobotPath, x: Local, kind: int, y: Local) -> Move:
+    def _move(self, u: RobotPath, x: Local, kind: int, y: Local, turn: int) -> Move:
+        """The move of x's moving edge (made once per run), its window widened by x's."""
         key = _move_key(x, kind, y)
         f, r = self.f, u.r
         lo, hi, _since = u.graph.span[x]
-        turn = r.turn[rotation(x.head, f.rdir[x.g])] if kind == MOVE else 0
         m = u.moves.get(key)
         if m is None:
             n = f"{u.p}m{len(u.moves)}"
@@ -295,17 +287,6 @@ class PathEncoding:
         for k, v in zip(ks, hs, strict=True):
             self.add(z3.Implies(fast_and(m.taken, v), fast_and(
                 half == k, m.tc >= max(lo, 2 * k - 1), m.tc <= min(hi, 2 * k))))
-
-    def _scan_instant(self, u: RobotPath, name: str, lo: int, hi: int) -> z3.ArithRef:
-        sigma = z3.Int(f"{u.p}{name}")
-        self.add(self._on_scan(u, sigma, lo, hi))
-        return sigma
-
-    def _on_scan(self, u: RobotPath, t: z3.ArithRef, lo: int, hi: int) -> z3.BoolRef:
-        """t is one of u's scan instants in [lo, hi]: t - phase = k * rate for a k."""
-        rate, top = self.f.rate, (self.f.phase_choices - 1) * self.f.phase_step
-        ks = range(max(0, (lo - top) // rate), max(0, hi // rate + 1) + 1)
-        return fast_or(*[t - u.phase == k * rate for k in ks])
 
     def _pieces(self, u: RobotPath) -> None:
         """Per state: the perceived-cell piece [PS, PE), the heading piece [HS, HE) and the
@@ -359,7 +340,7 @@ class PathEncoding:
                                                       se == u.se[y])))
 
     # -- records ------------------------------------------------------------------------------
-    def _bounds(self, u: RobotPath, x: Local) -> tuple[int, int, int, int]:
+    def _bounds(self, u: RobotPath, x: Local) -> Bounds:
         """Static bounds (PS low, PE high, standing low, standing high) of x's pieces."""
         f = self.f
         lo, hi, since = u.graph.span[x]
@@ -368,14 +349,6 @@ class PathEncoding:
             else hi + max(pad, f.rate) + 1
         return since - pad_in, end, since if f.scan_first else lo, end
 
-    def _cells_index(self, u: RobotPath) -> dict[int, list[tuple[Local, int, int]]]:
-        """Per cell: u's states in it with their perceived-piece bounds."""
-        out: dict[int, list[tuple[Local, int, int]]] = {}
-        for x in u.graph.order:
-            b = self._bounds(u, x)
-            out.setdefault(self.f.cell(x.g), []).append((x, b[0], b[1]))
-        return out
-
     def _perceived_at(self, v: RobotPath, cells: set[int], sigma: z3.ArithRef, slo: int,
                       shi: int) -> dict[int, z3.BoolRef]:
         """Per cell of `cells`: v is perceived in it at sigma (in [slo, shi])."""
@@ -383,7 +356,8 @@ class PathEncoding:
         out: dict[int, z3.BoolRef] = {}
         for c in cells:
             terms = [fast_and(v.vis[y], v.ps[y] <= sigma, sigma < v.pe[y])
-                     for y, plo, phi in index.get(c, ()) if plo <= shi and phi > slo]
+                     for y, (plo, phi, _slo, _shi) in index.get(c, ())
+                     if plo <= shi and phi > slo]
             if terms:
                 out[c] = fast_or(*terms)
         return out
@@ -540,8 +514,7 @@ class PathEncoding:
                     self.hits.append(Hit(key, guard, uvec, vvec, e, d2, (ma, ma.base),
                                          (mb, mb.base), delta))
         for u, v in ((a, b), (b, a)):
-            stands = _by_cell([(y, self._bounds(v, y)) for y in v.graph.order],
-                              lambda yb: xy(yb[0].g))
+            stands = self._stands[v.r.id]
             for mu in u.moves.values():
                 if mu.window[0] > h:
                     continue

@@ -96,6 +96,16 @@ JITTER_ENUM = 11
 SUPPORTED = ("no_collision", "in_free_space", "all_reach", "no_stuck", "no_livelock")
 
 
+def on_scan(f: FleetFacts, phase: z3.ArithRef, t: z3.ArithRef, lo: int, hi: int
+            ) -> z3.BoolRef:
+    """t is one of a robot's scan instants phase + k * rate in [lo, hi] (as far as the
+    phase range lets one tell): one equality `t - phase = k * rate` per k, so the solver
+    sees differences of times only."""
+    rate, top = f.rate, (f.phase_choices - 1) * f.phase_step
+    ks = range(max(0, (lo - top) // rate), max(0, hi // rate + 1) + 1)
+    return fast_or(*[t - phase == k * rate for k in ks])
+
+
 def member(x: z3.ArithRef, values: Iterable[int]) -> z3.BoolRef:
     vs = sorted(set(values))
     if not vs:
@@ -250,36 +260,14 @@ class RobotUnrolling:
 
 
 
-class Encoding:
-    """The whole fleet's unrolling in one solver, and the property queries over it."""
+class Formula:
+    """A formula under construction, as both z3 encodings build one: its constraints,
+    named subterms, and the deadline building it must stop at."""
 
-    def __init__(self, model: Model, f: FleetFacts, layers: dict[str, Layers],
-                 depths: dict[str, int], horizon: int, deadline: float | None = None,
-                 cells: DurationCells | None = None) -> None:
-        self.model = model
+    def __init__(self, deadline: float | None) -> None:
         self.deadline = deadline
-        self.cells = cells or DurationCells(f.jitter)
-        self.hits: list[Hit] = []
-        self.f = f
-        self.horizon = horizon
         self.constraints: list[z3.BoolRef] = []
         self.defined = 0
-        self.dl = True  # every arithmetic atom a difference of two times (or a bound)
-        self.robots = [RobotUnrolling(self, r, layers[r.id], depths[r.id]) for r in f.robots]
-        self.big = horizon + 1
-        self._window_cache: dict[tuple[int, int], dict[tuple[int, int], tuple[int, int]]] = {}
-        self._stand_cache: dict[tuple[int, int], dict[int, tuple[int, int, int, int]]] = {}
-        self._cells_cache: dict[int, list[set[int]]] = {}
-        self._vis = [set(v) for v in f.vis]
-        for u in self.robots:
-            self._times(u)
-        for u in self.robots:
-            self._timing(u)
-        for u in self.robots:
-            self._decisions(u)
-        self.min_valid = z3.Int("min_valid")
-        for u in self.robots:
-            self.add(z3.Implies(z3.Not(u.final(u.depth)), self.min_valid <= u.steps[u.depth].t))
 
     def tick(self) -> None:
         """Building the formula is work too: stop at the deadline (jitter makes it big)."""
@@ -299,6 +287,36 @@ class Encoding:
         v = z3.Bool(f"d{self.defined}_{name}")
         self.add(v == term)
         return v
+
+
+class Encoding(Formula):
+    """The whole fleet's unrolling in one solver, and the property queries over it."""
+
+    def __init__(self, model: Model, f: FleetFacts, layers: dict[str, Layers],
+                 depths: dict[str, int], horizon: int, deadline: float | None = None,
+                 cells: DurationCells | None = None) -> None:
+        super().__init__(deadline)
+        self.model = model
+        self.cells = cells or DurationCells(f.jitter)
+        self.hits: list[Hit] = []
+        self.f = f
+        self.horizon = horizon
+        self.dl = True  # every arithmetic atom a difference of two times (or a bound)
+        self.robots = [RobotUnrolling(self, r, layers[r.id], depths[r.id]) for r in f.robots]
+        self.big = horizon + 1
+        self._window_cache: dict[tuple[int, int], dict[tuple[int, int], tuple[int, int]]] = {}
+        self._stand_cache: dict[tuple[int, int], dict[int, tuple[int, int, int, int]]] = {}
+        self._cells_cache: dict[int, list[set[int]]] = {}
+        self._vis = [set(v) for v in f.vis]
+        for u in self.robots:
+            self._times(u)
+        for u in self.robots:
+            self._timing(u)
+        for u in self.robots:
+            self._decisions(u)
+        self.min_valid = z3.Int("min_valid")
+        for u in self.robots:
+            self.add(z3.Implies(z3.Not(u.final(u.depth)), self.min_valid <= u.steps[u.depth].t))
 
     # -- per robot ----------------------------------------------------------------------
     def link(self, u: RobotUnrolling, s: int, outs: dict[Local, list[z3.BoolRef]],
@@ -437,10 +455,8 @@ class Encoding:
         """A variable that is one of u's scan instants phase + k * rate, k with the instant
         in [lo, hi] (as far as the phase range lets one tell): one equality `sigma -
         phase = k * rate` per k, so the solver sees differences of times only."""
-        rate, top = self.f.rate, (self.f.phase_choices - 1) * self.f.phase_step
-        ks = range(max(0, (lo - top) // rate), max(0, hi // rate + 1) + 1)
         sigma = z3.Int(f"{u.p}{name}")
-        self.add(fast_or(*[sigma - u.phase == k * rate for k in ks]))
+        self.add(on_scan(self.f, u.phase, sigma, lo, hi))
         return sigma
 
     def _t_bounds(self, u: RobotUnrolling, s: int) -> tuple[int, int]:
@@ -881,6 +897,7 @@ class Encoding:
 
 
 T = TypeVar("T")
+K = TypeVar("K")
 
 
 def seen_cells(recorded: dict[int, z3.BoolRef], own: dict[int, z3.BoolRef],
@@ -965,9 +982,8 @@ def _meets(lo_t: z3.ArithRef, cs: z3.ArithRef, ends: tuple[z3.ArithRef, ...], wl
     return fast_and(memo["hi", whi], memo["lo", wlo])
 
 
-def _by_cell(items: Iterable[T], cell: Callable[[T], tuple[int, int]]
-             ) -> dict[tuple[int, int], list[T]]:
-    out: dict[tuple[int, int], list[T]] = {}
+def _by_cell(items: Iterable[T], cell: Callable[[T], K]) -> dict[K, list[T]]:
+    out: dict[K, list[T]] = {}
     for it in items:
         out.setdefault(cell(it), []).append(it)
     return out
