@@ -28,7 +28,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from exporters.uppaal_tables import _materialize, _never_crossing
+from exporters.uppaal_tables import materialize, never_crossing
 from tamodel.errors import InputError
 from tamodel.model.expr import (
     BinOp,
@@ -92,8 +92,8 @@ def plan_tables(model: Model) -> TablePlan:
         # a crossing entry whose two segments never come close is its "never" value
         # without the per-delta scan (exact: exporters/uppaal_tables.py, which prints the
         # same tables; most entries of a window table are such pairs)
-        never = _never_crossing(model) if lazy else {}
-        return TablePlan(tuple(PrintedTable(t, len(t.values), list(_materialize(t, never).values),
+        never = never_crossing(model) if lazy else {}
+        return TablePlan(tuple(PrintedTable(t, len(t.values), list(materialize(t, never).values),
                                             {}, 0) for t in tables), ())
     small = {t.name: t for t in tables if not isinstance(t.values, LazyValues)}
     needed = _needed(model, {t.name for t in lazy}, small)

@@ -85,14 +85,14 @@ def plan_tables(model: Model, mode: str, source: str) -> TablePlan:
                 f"entries (limit {EXACT_LIMIT:,}): every millisecond of crossing jitter is "
                 "its own move geometry; set timing.jitter to 0 (or a few ms), or use "
                 "--tables hull (a documented over-approximation of no_collision)")
-        never = _never_crossing(model)
-        tables = tuple(_materialize(t, never) for t in model.network.tables)
+        never = never_crossing(model)
+        tables = tuple(materialize(t, never) for t in model.network.tables)
         return TablePlan("exact", tables, {}, lazy)
     return _hull(model, lazy)
 
 
-def _materialize(t: ConstTable,
-                 never: dict[str, tuple[list[bool], int]] | None = None) -> ConstTable:
+def materialize(t: ConstTable,
+                never: dict[str, tuple[list[bool], int]] | None = None) -> ConstTable:
     """Every entry of a table, read through the model's own entry function; an entry of a
     crossing table whose two segments never come close enough is its "never" value
     without asking (`segments_touch` is exact), which saves the per-delta scan of
@@ -108,7 +108,7 @@ def _materialize(t: ConstTable,
                                     for j in range(len(t.values))), t.comment, t.lo, t.hi)
 
 
-def _never_crossing(model: Model) -> dict[str, tuple[list[bool], int]]:
+def never_crossing(model: Model) -> dict[str, tuple[list[bool], int]]:
     """Per crossing-window table: for each entry whether the two moves' segments never
     come close enough (then the entry is "never"), and the table's "never" value. Only
     the two directions and the offset decide it, so it is computed once per triple."""
@@ -182,7 +182,7 @@ def _hull(model: Model, lazy: int) -> TablePlan:
     net = model.network
     lazy_names = [t.name for t in net.tables if isinstance(t.values, LazyValues)]
     if prop is None or not lazy_names:
-        return TablePlan("exact", tuple(_materialize(t) for t in net.tables), {}, lazy)
+        return TablePlan("exact", tuple(materialize(t) for t in net.tables), {}, lazy)
     geos = geometry_list(prop)
     g = len(geos)
     geo_table = net.table("GEO").values
