@@ -458,9 +458,6 @@ class Graph:
     cut: int | None
     s0: Local
 
-    def frozen(self, x: Local) -> bool:
-        return x.mode != FINAL and not self.out[x]
-
     def longest(self) -> int:
         """Decisions on the longest path from the start (the depth it stands for)."""
         best = {x: 0 for x in self.order}

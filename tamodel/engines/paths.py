@@ -396,8 +396,9 @@ class PathEncoding(Formula):
             lo, hi, _s = u.graph.span[x]
             slo, shi = lo - f.rate + 1, hi
             sigma = u.sigma[x]
-            near = set(lane_cells(f, u.r, x.g)) if x.mode in (INIT, READY, WAITING) else {
-                f.cell(x.g - 1)}
+            ahead = x.mode in (INIT, READY, WAITING)  # else BACKING: the cell behind
+            lane = lane_cells(f, u.r, x.g) if ahead else []
+            near = set(lane) if ahead else {f.cell(x.g - 1)}
             recs = [self._perceived_at(v, near, sigma, slo, shi) for v in self.robots
                     if v is not u]
             recorded = {c: fast_or(*[rc[c] for rc in recs if c in rc])
@@ -418,8 +419,8 @@ class PathEncoding(Formula):
             # with the records up to the cut only (`explore_graph`), and nothing after
             # the cut is asked about
             late = u.t[x] > self.cut if hi > self.cut else z3.BoolVal(False)
-            if x.mode in (INIT, READY, WAITING):
-                blocked = fast_or(*[seen[c] for c in lane_cells(f, u.r, x.g) if c in seen])
+            if ahead:
+                blocked = fast_or(*[seen[c] for c in lane if c in seen])
                 for kind, _y, _b, var in outs:
                     self.add(z3.Implies(var, fast_or(late, blocked if kind in (WAIT, RECOVER)
                                                      else z3.Not(blocked))))
@@ -596,6 +597,7 @@ class PathBmc(SolverCalls):
         graphs: dict[str, Graph] | None = None
         stats: dict[str, object] = {}
         covered = False
+        checked = 0  # the last cut whose every query was answered
         while open_props:
             cut = min(cut, self.horizon)
             final = cut >= self.horizon
@@ -636,6 +638,7 @@ class PathBmc(SolverCalls):
             if starved:
                 stopped = "timeout"
                 break
+            checked = cut
             if final:
                 covered = True
                 break
@@ -653,7 +656,7 @@ class PathBmc(SolverCalls):
             else:
                 verdicts[name] = PropertyVerdict(
                     name, "unknown", None, "depth", detail=f"{stopped or 'stopped'} with "
-                    f"runs up to {cut} ms checked")
+                    f"runs up to {checked} ms checked")
         stats["duration_cuts"] = self.cells.refinements
         return CheckResult({p: verdicts[p] for p in self.props}, depth, self.horizon, covered,
                            ENGINE, self.calls, self.solver_s, time.monotonic() - t0, stopped,
