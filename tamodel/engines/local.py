@@ -76,15 +76,16 @@ def blockable(f: FleetFacts, r: RobotFacts, g: int, others: frozenset[int]) -> b
 
 def successors(f: FleetFacts, r: RobotFacts, s: Local,
                others: frozenset[int] | None = None,
-               gate: tuple[bool, bool] = (True, True), frozen: bool = False
-               ) -> Iterator[tuple[int, Local, int]]:
+               gate: tuple[bool, bool] = (True, True), frozen: bool = False,
+               sure: bool = False) -> Iterator[tuple[int, Local, int]]:
     """(kind, next state, choice) for every step the robot may take from s, whatever its
     record says (choice: the back-off index of a recover, else 0). With `others` (the
     cells other robots can ever be in), a record that can never block is not assumed;
     `gate` = (the lane may be recorded blocked, the cell behind may be recorded
     occupied) at this step and position, from the fleet's time-aware exploration.
     `frozen`: the step surely comes after the horizon asked about; nothing it does can
-    matter, so the state just stays (an idle step taking no time)."""
+    matter, so the state just stays (an idle step taking no time). `sure`: the lane is
+    surely recorded blocked (`Occupancy.blocks`), so the robot does not move."""
     if s.mode == FINAL or frozen:
         yield IDLE, s, 0
         return
@@ -93,8 +94,8 @@ def successors(f: FleetFacts, r: RobotFacts, s: Local,
         if s.mode != WAITING and at_goal:
             yield DONE, Local(FINAL, s.g, s.rb, s.head, replans=s.replans), 0
             return
-        nxt = Local(READY, s.g + 1, s.rb, f.rdir[s.g], replans=s.replans)
-        yield MOVE, nxt, 0
+        if not sure:
+            yield MOVE, Local(READY, s.g + 1, s.rb, f.rdir[s.g], replans=s.replans), 0
         if not gate[0] or (others is not None and not blockable(f, r, s.g, others)):
             return
         if s.mode != WAITING:
@@ -159,8 +160,10 @@ class Occupancy:
     turn and half a crossing after the latest decision). An over-approximation of every
     run, so a record it rules out is never seen."""
 
-    def __init__(self, where: dict[str, dict[int, list[tuple[int, int]]]]) -> None:
+    def __init__(self, where: dict[str, dict[int, list[tuple[int, int]]]],
+                 sure: dict[str, dict[int, list[tuple[int, int]]]] | None = None) -> None:
         self.where = where
+        self.sure = sure or {}
 
     @classmethod
     def of_layers(cls, f: FleetFacts, layers: dict[str, Layers]) -> Occupancy:
@@ -181,32 +184,69 @@ class Occupancy:
         return cls(where)
 
     @classmethod
-    def of_graphs(cls, f: FleetFacts, graphs: dict[str, Graph], tail: bool = False
+    def of_graphs(cls, f: FleetFacts, graphs: dict[str, Graph], until: int | None = None
                   ) -> Occupancy:
         """Right for every time up to the graphs' cut: a graph holds every state whose
         decision can come by its cut, and a robot is perceived only in its states' cells
-        (a final or frozen state until forever). With `tail` (for a later, larger cut) a
-        robot may also be anywhere in its route tree after the cut (from a turn and half
-        a crossing before it)."""
+        (a final or frozen state until forever). With `until` (a later cut), right up to
+        that: after each state that may decide after the graphs' cut a robot may also be
+        in every cell of its route tree it can reach by moves by then (`_tail`), and what
+        is sure holds up to the graphs' cut only."""
         where = {}
         for r in f.robots:
             g = graphs[r.id]
             pad_in, pad = perception_pads(f, r)
             raw: dict[int, list[tuple[int, int]]] = {}
+            moved_in = _moves_in(f, r, g)
             for x, (_lo, hi, since) in g.span.items():
-                end = INF if not g.out[x] else hi + pad
-                raw.setdefault(f.cell(x.g), []).append((since - pad_in, end))
-            if tail and g.cut is not None:
-                _anywhere(f, r.id, raw, g.cut - pad)
+                # from the half event of the move in to that of the move out this state's
+                # steps make (a step that stays: the next state's piece goes on), not the
+                # longest crossing's and the worst turn's
+                bases = moved_in.get(x)
+                start = since - (pad_in if bases is None else (bases[1] + f.jitter) // 2)
+                end = INF if not g.out[x] else max(hi + _leave(f, r, x, kind)
+                                                   for kind, _y, _b in g.out[x])
+                raw.setdefault(f.cell(x.g), []).append((start, end))
+            if until is not None and g.cut is not None:
+                _tail(f, r, g, until, raw)
             where[r.id] = {c: _merge(iv) for c, iv in raw.items()}
-        return cls(where)
+        sure = {r.id: _sure(f, r, graphs[r.id]) for r in f.robots}
+        if until is not None:
+            sure = {rid: {c: [(a, min(b, (graphs[rid].cut or 0) + 1)) for a, b in iv]
+                          for c, iv in cells.items()} for rid, cells in sure.items()}
+        return cls(where, sure)
 
-    def gate(self, f: FleetFacts, r: RobotFacts, g: int, lane: list[int], lo: int, hi: int
-             ) -> tuple[bool, bool]:
+    def blocks(self, f: FleetFacts, r: RobotFacts, x: Local, lane: list[int], lo: int,
+               hi: int) -> bool:
+        """A decision of r in state x at a time in [lo, hi] surely reads a scan that saw
+        another robot in its lane: that robot is surely perceived in a lane cell during
+        every scan the decision can read, and the cell is visible from r's own cell and
+        heading then. r's own pose at those scans is x's when x waits (its decision is at
+        its scan, after the arrival), starts, or arrived at least a scan period after the
+        half event of its move in (`pose_settled`)."""
+        if not self.sure or not (x.mode in (INIT, WAITING) or (
+                x.mode == READY and pose_settled(f, r))):
+            return False
+        first, last = scans_read(f, r, x.mode, lo, hi)
+        cx, cy = f.rx[x.g], f.ry[x.g]
+        vis = f.vis[x.head]
+        cells = [c for c in lane if (c % f.width - cx, c // f.width - cy) in vis]
+        for other, sure in self.sure.items():
+            if other == r.id:
+                continue
+            for c in cells:
+                for a, b in sure.get(c, ()):
+                    if a <= first and last < b:
+                        return True
+        return False
+
+    def gate(self, f: FleetFacts, r: RobotFacts, g: int, lane: list[int], lo: int, hi: int,
+             mode: int | None = None) -> tuple[bool, bool]:
         """(the lane may be recorded blocked, the cell behind may be recorded occupied)
-        for decisions of r at position g in [lo, hi] (their scans from lo - rate on)."""
-        return (self.seen(r.id, lane, lo - f.rate, hi),
-                g == 0 or self.seen(r.id, [f.cell(g - 1)], lo - f.rate, hi))
+        for decisions of r at position g in [lo, hi] (in `mode`: see `scans_read`)."""
+        first, last = scans_read(f, r, mode, lo, hi)
+        return (self.seen(r.id, lane, first, last),
+                g == 0 or self.seen(r.id, [f.cell(g - 1)], first, last))
 
     def seen(self, rid: str, cells: Iterable[int], lo: int, hi: int) -> bool:
         """Some robot other than rid can be perceived in one of `cells` during [lo, hi]."""
@@ -223,6 +263,103 @@ class Occupancy:
 INF = 10**12
 
 
+def _base(f: FleetFacts, r: RobotFacts, x: Local, kind: int) -> int:
+    """The table crossing time of the move (MOVE) or back step (BACK) from x."""
+    return r.cross[(f.rdir[x.g] if kind == MOVE else f.rdir[x.g - 1]) % 2]
+
+
+def _turn(f: FleetFacts, r: RobotFacts, x: Local, kind: int) -> int:
+    return r.turn[rotation(x.head, f.rdir[x.g])] if kind == MOVE else 0
+
+
+def _leave(f: FleetFacts, r: RobotFacts, x: Local, kind: int) -> int:
+    """At most how long after its decision a step of `kind` from x ends x's piece of
+    the perceived cell: a move's turn and half its longest crossing, else at once (the
+    next state's piece goes on)."""
+    if kind in (MOVE, BACK):
+        return _turn(f, r, x, kind) + (_base(f, r, x, kind) + f.jitter + 1) // 2 + 1
+    return 1
+
+
+def _moves_in(f: FleetFacts, r: RobotFacts, g: Graph) -> dict[Local, tuple[int, int]]:
+    """Per state entered only by moves (forward or back): the least and greatest table
+    crossing time of those moves."""
+    out: dict[Local, tuple[int, int]] = {}
+    stays: set[Local] = set()
+    for x in g.order:
+        for kind, y, _b in g.out[x]:
+            if kind not in (MOVE, BACK):
+                stays.add(y)
+                continue
+            base = _base(f, r, x, kind)
+            old = out.get(y)
+            out[y] = (base, base) if old is None else (min(old[0], base), max(old[1], base))
+    for y in stays:
+        out.pop(y, None)
+    return out
+
+
+def scans_read(f: FleetFacts, r: RobotFacts, mode: int | None, lo: int, hi: int
+               ) -> tuple[int, int]:
+    """The earliest and latest scan a decision of r in [lo, hi] can read (sigma <= T <
+    sigma + rate): scan instants when the phase is fixed; from the decision's own
+    instant when it decides on a scan (the first decision and every one after a wait)."""
+    first = lo if mode in (INIT, WAITING) else lo - f.rate + 1
+    if r.phase is None:
+        return first, hi
+    return (_scan_from(first, r.phase, f.rate),
+            _scan_from(hi + 1, r.phase, f.rate) - f.rate)
+
+
+def pose_settled(f: FleetFacts, r: RobotFacts) -> bool:
+    """Every move of r perceives it in its new cell (the half event) at least a scan
+    period before the arrival, so a decision on arrival reads a scan made after it."""
+    return (min(r.cross) - f.jitter) // 2 >= f.rate - 1
+
+
+def _sure(f: FleetFacts, r: RobotFacts, g: Graph) -> dict[int, list[tuple[int, int]]]:
+    """When robot r is surely perceived in which cell, up to the graph's cut: in the
+    cell of every state that every path of its graph passes (`_unavoidable`) from its
+    latest decision there (earlier: the latest half event of the moves into it) to its
+    earliest half event out (forever for a final or frozen state: nothing after the cut
+    is asked). Sound because every run up to the cut is a path of the graph."""
+    J = f.jitter
+    half_out = (min(r.cross) - J + 1) // 2  # half event - crossing start, at least
+    moved_in = _moves_in(f, r, g)
+    raw: dict[int, list[tuple[int, int]]] = {}
+    for x in _unavoidable(g):
+        lo, hi, _since = g.span[x]
+        bases = moved_in.get(x)
+        # the half event in is at most half the shortest crossing before the arrival
+        start = -1 if x == g.s0 else hi if bases is None else hi - (bases[0] - J) // 2
+        end = INF if not g.out[x] else min(
+            lo + _turn(f, r, x, k) + (_base(f, r, x, k) - J + 1) // 2 if k in (MOVE, BACK)
+            else lo + half_out for k, _y, _b in g.out[x])
+        if start < end:
+            raw.setdefault(f.cell(x.g), []).append((start, end))
+    return {c: _merge(iv) for c, iv in raw.items()}
+
+
+def _unavoidable(g: Graph) -> list[Local]:
+    """The states every path from the start to an end (a state without steps) passes:
+    in topological order, a state no path can jump over (every edge pending from the
+    states before it leads to it) with no end before it."""
+    out = []
+    pending: dict[Local, int] = {}  # edges from states already passed, by target
+    open_edges = 0
+    for x in g.order:
+        into = pending.pop(x, 0)
+        open_edges -= into
+        if open_edges == 0 and (x == g.s0 or into > 0):
+            out.append(x)
+        if not g.out[x]:
+            break  # an end: later states are avoided by the path ending here
+        for _k, y, _b in g.out[x]:
+            pending[y] = pending.get(y, 0) + 1
+            open_edges += 1
+    return out
+
+
 def _anywhere(f: FleetFacts, rid: str, raw: dict[int, list[tuple[int, int]]], start: int
               ) -> None:
     """Robot rid may be perceived anywhere in its route tree from `start` on."""
@@ -230,6 +367,30 @@ def _anywhere(f: FleetFacts, rid: str, raw: dict[int, list[tuple[int, int]]], st
         if b.robot == rid:
             for cx, cy in b.cells:
                 raw.setdefault(cy * f.width + cx, []).append((start, INF))
+
+
+def _tail(f: FleetFacts, r: RobotFacts, g: Graph, until: int,
+          raw: dict[int, list[tuple[int, int]]]) -> None:
+    """Where robot r may be perceived up to `until` beyond its graph g: from each state
+    that may decide after g's cut (a frozen one, or one whose span reaches past the cut,
+    as its edges read the scans up to the cut only), in every cell of its route tree
+    within as many king moves as it can start by `until` (a move starts no earlier than
+    the decision and takes at least the shortest crossing), from that state's earliest
+    decision on. Moves go to neighbouring cells, so this holds every run up to `until`."""
+    assert g.cut is not None
+    step = max(1, min(r.cross) - f.jitter)
+    tree = [(cx, cy) for b in f.collision.bodies if b.robot == r.id for cx, cy in b.cells]
+    reach: dict[tuple[int, int], int] = {}  # frontier cell -> its earliest decision
+    for x in g.order:
+        lo, hi, _since = g.span[x]
+        if x.mode != FINAL and hi > g.cut and lo <= until:
+            key = (f.rx[x.g], f.ry[x.g])
+            reach[key] = min(lo, reach.get(key, lo))
+    for cx, cy in tree:
+        starts = [lo for (fx, fy), lo in reach.items()
+                  if max(abs(cx - fx), abs(cy - fy)) <= (until - lo) // step + 1]
+        if starts:
+            raw.setdefault(cy * f.width + cx, []).append((min(starts), INF))
 
 
 def _merge(iv: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -347,8 +508,9 @@ def _span_step(f: FleetFacts, r: RobotFacts, span: dict[Local, tuple[int, int, i
     scan_first mode), a wait up to a period, every other step no time. The bounds tighten
     the solver's search (each step's scan index lies in a known range) and let the
     no_collision encoding skip the pairs of steps that cannot meet in time; they are
-    implied by the step semantics, never assumed. With fixed phases and no jitter a
-    state's span is exact per path, so pruning by them is sharp.
+    implied by the step semantics, never assumed. With a fixed phase the scan instants
+    are known, so a wait (and a scan-first step) ends at the next one exactly; with no
+    jitter as well, a state's span is exact per path, so pruning by them is sharp.
     """
     nxt: dict[Local, tuple[int, int, int]] = {}
     for s, (lo, hi, since) in span.items():
@@ -365,24 +527,33 @@ def step_span(f: FleetFacts, r: RobotFacts, s: Local, kind: int, lo: int, hi: in
                since: int) -> tuple[int, int, int]:
     """The span of the state a step of `kind` from s (span lo, hi, since) leads to
     (with lo = hi = 0: the least and most time the step takes)."""
-    rate, jit = f.rate, f.jitter
+    rate, jit, ph = f.rate, f.jitter, r.phase
     if kind == MOVE:
         turn = r.turn[rotation(s.head, f.rdir[s.g])]
         cross = r.cross[f.rdir[s.g] % 2]
         dlo, dhi = turn + cross - jit, turn + cross + jit
-        if f.scan_first:
+        if f.scan_first:  # the next decision at the first scan from the arrival on
+            if ph is not None:
+                return (_scan_from(lo + dlo, ph, rate), _scan_from(hi + dhi, ph, rate),
+                        lo + dlo)
             dhi += rate - 1
     elif kind == BACK:
         cross = r.cross[f.rdir[s.g - 1] % 2]
         dlo, dhi = cross - jit, cross + jit
-    elif kind == WAIT:
+    elif kind == WAIT or (kind == REPLAN and f.scan_first):
+        # the next decision at the scan after the one read (sigma <= T < sigma + rate)
+        if ph is not None:
+            return _scan_from(lo + 1, ph, rate), _scan_from(hi + 1, ph, rate), since
         dlo, dhi = (rate, rate) if s.mode == WAITING else (1, rate)
-    elif kind == REPLAN and f.scan_first:
-        dlo, dhi = 1, rate
     else:
         dlo, dhi = 0, 0
     # a move's arrival is at least lo + dlo (scan_first only delays the step)
     return (lo + dlo, hi + dhi, lo + dlo if kind in (MOVE, BACK) else since)
+
+
+def _scan_from(t: int, phase: int, rate: int) -> int:
+    """The first scan instant at or after t (scans at phase + k * rate, k >= 0)."""
+    return phase + max(0, -(-(t - phase) // rate)) * rate
 
 
 def _longest(f: FleetFacts, r: RobotFacts, s0: Local, others: frozenset[int],
@@ -495,29 +666,34 @@ def explore_graph(f: FleetFacts, r: RobotFacts, occupancy: Occupancy | None = No
         if limit is not None and len(order) > limit:
             raise TooWide(f"robot {r.id}: more than {limit} states up to {cut} ms")
         lo, hi, since = span[x]
-        gate = (True, True)
+        gate, sure = (True, True), False
         if occupancy is not None and x.mode in (INIT, READY, WAITING, BACKING):
             lane = lanes.get(x.g)
             if lane is None:
                 lane = lanes[x.g] = lane_cells(f, r, x.g)
             # a decision after the cut may take any edge (the encoding does not read its
             # record), so only the scans up to the cut matter here
-            gate = occupancy.gate(f, r, x.g, lane, lo, hi if cut is None else min(hi, cut))
+            gate = occupancy.gate(f, r, x.g, lane, lo, hi if cut is None else min(hi, cut),
+                                  x.mode)
+            sure = (cut is None or hi <= cut) and gate[0] and occupancy.blocks(
+                f, r, x, lane, lo, hi)
         frozen = cut is not None and lo > cut
-        steps = [] if x.mode == FINAL or frozen else list(
-            successors(f, r, x, others, gate))
+        steps = []
+        if x.mode != FINAL and not frozen:
+            for kind, y, b in successors(f, r, x, others, gate, sure=sure):
+                if rank(y) <= key:
+                    raise ValueError(f"robot {r.id}: a {KIND_NAMES[kind]} step does not "
+                                     "advance the controller (the graph may have a cycle)")
+                steps.append((kind, y, b))
+                cand = step_span(f, r, x, kind, lo, hi, since)
+                old = span.get(y)
+                if old is None:
+                    span[y] = cand
+                    heapq.heappush(heap, (rank(y), y))
+                else:
+                    span[y] = (min(old[0], cand[0]), max(old[1], cand[1]),
+                               min(old[2], cand[2]))
         out[x] = steps
-        for kind, y, _b in steps:
-            if rank(y) <= key:
-                raise ValueError(f"robot {r.id}: a {KIND_NAMES[kind]} step does not "
-                                 "advance the controller (the graph may have a cycle)")
-            cand = step_span(f, r, x, kind, lo, hi, since)
-            old = span.get(y)
-            if old is None:
-                span[y] = cand
-                heapq.heappush(heap, (rank(y), y))
-            else:
-                span[y] = (min(old[0], cand[0]), max(old[1], cand[1]), min(old[2], cand[2]))
     return Graph(span, out, order, cut, s0)
 
 
@@ -532,7 +708,8 @@ def explore_graphs(f: FleetFacts, cut: int | None, deadline: float | None = None
     over-approximates every run up to `cut`, so any round is sound. Round 0 without
     `start` is the costly one (every gate open: random-32-32-10-n4 at the horizon, 8 s
     for a fixpoint of 237 states), so callers grow the cut in steps (`graphs_up_to`)."""
-    occ0 = None if start is None else Occupancy.of_graphs(f, start, tail=True)
+    occ0 = None if start is None else Occupancy.of_graphs(
+        f, start, until=INF if cut is None else cut)
     graphs = {r.id: explore_graph(f, r, occ0, cut, deadline, limit) for r in f.robots}
     best = graphs
     for _ in range(rounds):
@@ -555,16 +732,17 @@ def _size(graphs: dict[str, Graph]) -> int:
 
 
 def graphs_up_to(f: FleetFacts, cut: int, step: int, deadline: float | None = None,
-                 start: dict[str, Graph] | None = None, limit: int | None = None
-                 ) -> dict[str, Graph]:
+                 start: dict[str, Graph] | None = None, limit: int | None = None,
+                 size: int | None = None) -> dict[str, Graph]:
     """`explore_graphs` at cut, reached through cuts `step` apart, each fixpoint starting
     from the one before (sound: see `Occupancy.of_graphs`); TooWide past `limit` states of
-    one robot in any round."""
+    one robot in any round. With `size`, the graphs of the first of those cuts at which
+    the fleet has more states than that (their `cut` says which)."""
     graphs = start
     c = step if start is None else min(cut, max(g.cut or 0 for g in start.values()) + step)
     while True:
         c = min(c, cut)
         graphs = explore_graphs(f, c, deadline, start=graphs, limit=limit)
-        if c >= cut:
+        if c >= cut or (size is not None and _size(graphs) > size):
             return graphs
         c += step

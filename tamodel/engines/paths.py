@@ -83,6 +83,7 @@ from tamodel.engines.timestamps import (
 from tamodel.engines.z3fast import fast_and, fast_or
 from tamodel.model.collision_tables import reach
 from tamodel.model.model import Model
+from tamodel.simulate import Interpreter, ListChooser
 from tamodel.trace import Choice
 
 ENGINE = "z3"
@@ -93,6 +94,7 @@ Bounds = tuple[int, int, int, int]  # a state's PS low, PE high, standing low, s
 # thesis-follow-noisy reaches 19,339 states of r2 by 8.7 s where the step unrolling
 # proves it for the horizon in 6 s
 MAX_STATES = 10_000
+GROW_FROM = 400  # a cut's graphs may grow to this many states, or by half, over the last
 
 
 @dataclass
@@ -579,6 +581,11 @@ class PathBmc(SolverCalls):
         deadline = t0 + timeout if timeout else None
         verdicts: dict[str, PropertyVerdict] = {}
         open_props = [p for p in self.props if p != "no_livelock"]
+        if "in_free_space" in open_props and _trees_free(self.facts):
+            verdicts["in_free_space"] = PropertyVerdict(
+                "in_free_space", "proved", None, "forever", detail="proved: every cell of "
+                "every robot's route tree is free, and a robot stands only on its tree")
+            open_props.remove("in_free_space")
         stopped = ""
         if "no_livelock" in self.props:
             try:
@@ -593,18 +600,24 @@ class PathBmc(SolverCalls):
         # time grows fast with its cut (thesis-working-noisy: 2,933 states at 7.3 s, its
         # no_collision query unknown after 80 s), and collisions come early (2.4 s and
         # 3.9 s into the noisy thesis runs)
+        # and by half in states at most: a congested fleet's graphs can grow tenfold in a
+        # few seconds of its time (warehouse-10 from 11.3 to 17 s: 294 to 1,523 states,
+        # a no_collision query unknown after 85 s, where the collision is at 15.1 s)
         cut = 16 * self.facts.rate
         graphs: dict[str, Graph] | None = None
         stats: dict[str, object] = {}
         covered = False
         checked = 0  # the last cut whose every query was answered
+        size = 0
         while open_props:
             cut = min(cut, self.horizon)
-            final = cut >= self.horizon
             tb = time.monotonic()
             try:
                 graphs = graphs_up_to(self.facts, cut, step, deadline, graphs,
-                                      self.max_states)
+                                      self.max_states, size=max(GROW_FROM, size * 3 // 2))
+                cut = max(g.cut or 0 for g in graphs.values())
+                final = cut >= self.horizon
+                size = sum(len(g.order) for g in graphs.values())
                 enc = PathEncoding(self.model, self.facts, graphs, cut, deadline, self.cells)
                 self.dl = enc.dl
                 asked = [p for p in open_props if final or p != "all_reach"]
@@ -625,7 +638,11 @@ class PathBmc(SolverCalls):
                           f"{len(enc.constraints)} constraints built in "
                           f"{time.monotonic() - tb:.1f} s")
             starved = []
-            for k, p in enumerate(sorted(asked, key=lambda q: q == "no_collision")):
+            # no_stuck before all_reach (a stuck robot answers both), no_collision last
+            for k, p in enumerate(sorted(asked, key=lambda q: (q == "no_collision",
+                                                               q == "all_reach"))):
+                if p not in open_props:
+                    continue
                 tq = time.monotonic()
                 share = None if deadline is None else tq + (deadline - tq) / (len(asked) - k)
                 r, solver = self._solve(enc, p, terms[p], share)
@@ -635,6 +652,11 @@ class PathBmc(SolverCalls):
                 elif r == z3.sat:
                     verdicts[p] = self._counterexample(enc, solver.model(), p)
                     open_props.remove(p)
+                    if p == "no_stuck" and "all_reach" in open_props:
+                        reach = _never_done(self.model, verdicts[p], self.horizon)
+                        if reach is not None:
+                            verdicts["all_reach"] = reach
+                            open_props.remove("all_reach")
             if starved:
                 stopped = "timeout"
                 break
@@ -699,6 +721,30 @@ class PathBmc(SolverCalls):
                 steps += 1
                 x = y
         return replay_counterexample(self.model, name, steps, choices, self.horizon, ENGINE)
+
+
+def _trees_free(f: FleetFacts) -> bool:
+    """Every route position of every robot's route tree is a free cell (then no run
+    leaves free space: positions change only along the tree)."""
+    return all(f.free[f.cell(g)] for r in f.robots for route in r.routes
+               for g in range(f.rbase[route], f.rbase[route] + f.rlen[route]))
+
+
+def _never_done(model: Model, stuck: PropertyVerdict, horizon: int) -> PropertyVerdict | None:
+    """all_reach from a no_stuck counterexample: a STUCK robot is final, so never DONE.
+    The stuck run's choices are re-run to the horizon in the interpreter (choices it does
+    not record take their first option); the verdict is that run's, None if it does not
+    show the violation (it always should)."""
+    assert stuck.run is not None
+    run = Interpreter(model).run(ListChooser(stuck.run.trace.choices, strict=False), horizon,
+                                 engine=ENGINE, stop_on={"all_reach"})
+    hits = [v for v in run.violations if v.property == "all_reach"]
+    if not hits:
+        return None
+    v = hits[0]
+    return PropertyVerdict("all_reach", "violated", stuck.depth, "", v.time_ms,
+                           v.detail + " (the no_stuck counterexample, run to the horizon)",
+                           v.robots, run)
 
 
 __all__ = ["ENGINE", "MAX_STATES", "PathBmc", "PathEncoding"]
