@@ -14,6 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from tamodel.engines.local import FINAL, WAITING, graphs_up_to, rank
 from tamodel.engines.paths import PathBmc
 from tamodel.engines.robot_facts import robot_facts
@@ -71,3 +73,49 @@ def test_a_graph_past_its_limit_stops_the_engine_as_too_wide() -> None:
     result = PathBmc(model, ["no_stuck"], max_states=3).check_until(None, 30)
     assert result.stopped == "too wide"
     assert result.properties["no_stuck"].verdict == "unknown"
+
+
+def test_a_robot_does_not_move_where_another_surely_stands() -> None:
+    """random-32-32-10-n8 to 11.3 s: r8 waits behind r6, whose graph is one path; with
+    "surely blocked" (and exact scan instants) r8's graph is one path too, where it had
+    529 states with every record left open (session 2026-12-22)."""
+    model = scenario("random-32-32-10-n8")
+    facts = robot_facts(model)
+    graphs = graphs_up_to(facts, 11340, 4 * facts.rate)
+    r8 = graphs["r8"]
+    assert any(x.mode == WAITING for x in r8.order)
+    assert all(len(r8.out[x]) <= 1 for x in r8.order)
+    assert all(lo == hi for lo, hi, _s in r8.span.values())  # exact decision times
+
+
+@pytest.mark.parametrize("name", ["thesis-working", "warehouse-10", "random-32-32-10-n16"])
+def test_a_replan_starts_where_the_robot_stands(name: str) -> None:
+    """The tail of a growing cut (`local._tail`) lets a robot reach only cells a king
+    move apart per move, which needs every detour to start in the cell the robot backed
+    off to (a replan takes no time and does not move it)."""
+    f = robot_facts(scenario(name))
+    checked = 0
+    for r in f.robots:
+        for route in r.routes:
+            for g in range(f.rbase[route], f.rbase[route] + f.rlen[route]):
+                for backed in range(min(max(f.backoff), g - f.rbase[route]) + 1):
+                    d = f.detour_of(g, backed)
+                    if d >= 0:
+                        checked += 1
+                        assert f.cell(f.rbase[d]) == f.cell(g - backed), (r.id, g, backed)
+    assert checked > 0
+
+
+def test_in_free_space_from_the_trees_and_all_reach_from_a_stuck_robot() -> None:
+    """corridor-headon: the robots meet head-on and one ends STUCK. in_free_space is
+    proved from the route trees alone; the no_stuck counterexample, run on to the
+    horizon, is the all_reach counterexample (a stuck robot is never DONE)."""
+    result = PathBmc(scenario("corridor-headon"),
+                     ["in_free_space", "all_reach", "no_stuck"]).check_until(None, 60)
+    free = result.properties["in_free_space"]
+    assert (free.verdict, free.scope) == ("proved", "forever")
+    stuck, reach = result.properties["no_stuck"], result.properties["all_reach"]
+    assert stuck.verdict == reach.verdict == "violated"
+    assert "no_stuck counterexample" in reach.detail
+    assert reach.run is not None
+    assert any(v.property == "all_reach" for v in reach.run.violations)

@@ -610,11 +610,14 @@ class PathBmc(SolverCalls):
         checked = 0  # the last cut whose every query was answered
         size = 0
         while open_props:
-            cut = min(cut, self.horizon)
+            # all_reach is asked at the horizon only: alone, it needs no cut before it
+            alone = open_props == ["all_reach"]
+            cut = self.horizon if alone else min(cut, self.horizon)
             tb = time.monotonic()
             try:
                 graphs = graphs_up_to(self.facts, cut, step, deadline, graphs,
-                                      self.max_states, size=max(GROW_FROM, size * 3 // 2))
+                                      self.max_states,
+                                      size=None if alone else max(GROW_FROM, size * 3 // 2))
                 cut = max(g.cut or 0 for g in graphs.values())
                 final = cut >= self.horizon
                 size = sum(len(g.order) for g in graphs.values())
