@@ -9,10 +9,11 @@
   path), the step unrolling (tamodel.engines.timestamps: every robot unrolled along its
   own decisions, deepened until every run is covered to the horizon) takes over for
   what is open. "holds" is complete for the horizon either way. Where the timing is
-  fixed (one phase, no jitter) the paths' time spans are exact and the paths decide
-  the bundled fleets fastest (docs/performance.md); the older instant-by-instant
-  unrolling (tamodel.engines.bmc, the one timeline folded into constants) gets a
-  quarter of the budget for what they leave open, and goes first under `--depth`.
+  fixed (one phase, no jitter) the older instant-by-instant unrolling
+  (tamodel.engines.bmc, the one timeline folded into constants) decides an uncongested
+  fleet in a second or two, so it runs first with a tenth of the budget (at most 5 s;
+  under `--depth` a quarter, at most 15 s), and the symbolic-time engines (whose spans
+  are exact there) take what it leaves open (docs/performance.md).
   no_livelock is proved from the robots' acyclic control graphs, never by a lasso
   search.
 * search — seeded random runs of the interpreter (tamodel.engines.search): it can
@@ -126,31 +127,21 @@ def _symbolic_timing(model: Model) -> bool:
 
 def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | None,
         horizon: int, say: Callable[[str], None]) -> CheckResult:
-    """`--engine z3`: the symbolic-time engines; where the timing is fixed, also the
-    instant unrolling — after them with a quarter of the budget for what they left open,
-    or first with a depth bound (its notion of depth)."""
+    """`--engine z3`: the symbolic-time engines, after a short instant unrolling where
+    the timing is fixed."""
     started = time.monotonic()
     if _symbolic_timing(model) or properties == ["no_livelock"]:
         say(f"z3 with symbolic time up to {horizon} ms")
         return symbolic_time(model, properties, horizon, say, depth, timeout)
+    say(f"z3 BMC up to {horizon} ms (fixed timing: the instant unrolling first)")
     bounded = [p for p in properties if p != "no_livelock"]
-    if depth is None:
-        # measured (docs/performance.md, session 2026-12-22): with a fixed phase the
-        # paths' time spans are exact, and they decide thesis-working in 3.0 s (the
-        # instant unrolling: 3.4 s) and random-32-32-10-n8 in 11 s (29 s after it)
-        say(f"z3 with symbolic time up to {horizon} ms (fixed timing: the instant "
-            "unrolling after it on what is open)")
-        first = symbolic_time(model, properties, horizon, say, None, timeout * 3 / 4)
-        open_props = [p for p in bounded if first.properties[p].verdict == "unknown"]
-        left = timeout - (time.monotonic() - started)
-        if not open_props or left <= 0.5:
-            return first
-        say("z3 instant unrolling for " + ", ".join(open_props))
-        second = Bmc(model, open_props, horizon, say).check_until(None, left)
-        return _then(first, second, properties, horizon, started,
-                     ("timestamps", "instant_unrolling"))
-    say(f"z3 BMC to depth {depth} (fixed timing: the instant unrolling first)")
-    first = Bmc(model, bounded, horizon, say).check_until(depth, timeout / 4)
+    # measured (docs/performance.md, session 2026-12-22, 15 s a row): where the instant
+    # unrolling wins it is done in a second or two (thesis-working 1.3 s, the paths 3.0 s;
+    # thesis-nonworking 1.0 s, 3.3 s), and where it does not the paths now decide
+    # (random-32-32-10-n8 in 9 s, n16 in 12 s), so it gets a tenth of the budget, at most
+    # 5 s; with a depth bound (its notion of depth) a quarter, at most 15 s
+    share = min(5.0, timeout / 10) if depth is None else min(15.0, timeout / 4)
+    first = Bmc(model, bounded, horizon, say).check_until(depth, share)
     open_props = [p for p in properties
                   if p == "no_livelock" or first.properties[p].verdict == "unknown"]
     if not open_props:
