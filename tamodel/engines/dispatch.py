@@ -31,9 +31,9 @@ from collections.abc import Callable, Sequence
 
 from tamodel.engines.bmc import Bmc
 from tamodel.engines.explicit import Explorer, default_max_states
-from tamodel.engines.paths import PathBmc
+from tamodel.engines.paths import PathBmc, trees_free
 from tamodel.engines.results import CheckResult, PropertyVerdict
-from tamodel.engines.robot_facts import robot_facts
+from tamodel.engines.robot_facts import FleetFacts, robot_facts
 from tamodel.engines.search import RandomSearch
 from tamodel.engines.timestamps import TimestampBmc
 from tamodel.model.model import Model
@@ -119,9 +119,8 @@ def symbolic_time(model: Model, properties: Sequence[str], horizon: int,
     return _then(first, second, properties, horizon, started, ("paths", "timestamps"))
 
 
-def _symbolic_timing(model: Model) -> bool:
+def _symbolic_timing(facts: FleetFacts) -> bool:
     """Scan phases or jitter are choices (the timeline is not one fixed sequence)."""
-    facts = robot_facts(model)
     return facts.jitter > 0 or any(r.phase is None for r in facts.robots)
 
 
@@ -130,20 +129,25 @@ def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | No
     """`--engine z3`: the symbolic-time engines, after a short instant unrolling where
     the timing is fixed."""
     started = time.monotonic()
-    if _symbolic_timing(model) or properties == ["no_livelock"]:
+    facts = robot_facts(model)
+    if _symbolic_timing(facts) or properties == ["no_livelock"]:
         say(f"z3 with symbolic time up to {horizon} ms")
         return symbolic_time(model, properties, horizon, say, depth, timeout)
     say(f"z3 BMC up to {horizon} ms (fixed timing: the instant unrolling first)")
-    bounded = [p for p in properties if p != "no_livelock"]
+    # no_livelock and a provable in_free_space (`trees_free`) go to the paths engine
+    bounded = [p for p in properties if p != "no_livelock" and not (
+        p == "in_free_space" and trees_free(facts))]
     # measured (docs/performance.md, session 2026-12-22, 15 s a row): where the instant
     # unrolling wins it is done in a second or two (thesis-working 1.3 s, the paths 3.0 s;
     # thesis-nonworking 1.0 s, 3.3 s), and where it does not the paths now decide
     # (random-32-32-10-n8 in 9 s, n16 in 12 s), so it gets a tenth of the budget, at most
     # 5 s; with a depth bound (its notion of depth) a quarter, at most 15 s
     share = min(5.0, timeout / 10) if depth is None else min(15.0, timeout / 4)
+    if not bounded:
+        return symbolic_time(model, properties, horizon, say, depth, timeout)
     first = Bmc(model, bounded, horizon, say).check_until(depth, share)
     open_props = [p for p in properties
-                  if p == "no_livelock" or first.properties[p].verdict == "unknown"]
+                  if p not in bounded or first.properties[p].verdict == "unknown"]
     if not open_props:
         return first
     left = max(0.5, timeout - (time.monotonic() - started))

@@ -581,7 +581,7 @@ class PathBmc(SolverCalls):
         deadline = t0 + timeout if timeout else None
         verdicts: dict[str, PropertyVerdict] = {}
         open_props = [p for p in self.props if p != "no_livelock"]
-        if "in_free_space" in open_props and _trees_free(self.facts):
+        if "in_free_space" in open_props and trees_free(self.facts):
             verdicts["in_free_space"] = PropertyVerdict(
                 "in_free_space", "proved", None, "forever", detail="proved: every cell of "
                 "every robot's route tree is free, and a robot stands only on its tree")
@@ -726,7 +726,7 @@ class PathBmc(SolverCalls):
         return replay_counterexample(self.model, name, steps, choices, self.horizon, ENGINE)
 
 
-def _trees_free(f: FleetFacts) -> bool:
+def trees_free(f: FleetFacts) -> bool:
     """Every route position of every robot's route tree is a free cell (then no run
     leaves free space: positions change only along the tree)."""
     return all(f.free[f.cell(g)] for r in f.robots for route in r.routes
@@ -750,4 +750,4 @@ def _never_done(model: Model, stuck: PropertyVerdict, horizon: int) -> PropertyV
                            v.robots, run)
 
 
-__all__ = ["ENGINE", "MAX_STATES", "PathBmc", "PathEncoding"]
+__all__ = ["ENGINE", "MAX_STATES", "PathBmc", "PathEncoding", "trees_free"]
