@@ -158,7 +158,9 @@ class Occupancy:
     (`of_graphs`): from the half event of the move into the cell (at least half a
     crossing before the earliest arrival) to the half event of the move out (at most a
     turn and half a crossing after the latest decision). An over-approximation of every
-    run, so a record it rules out is never seen."""
+    run, so a record it rules out is never seen. From graphs also `sure`: when a robot
+    is perceived in a cell in every run (`_sure`), so that a record it shows is always
+    seen and a move it blocks is never made (`blocks`)."""
 
     def __init__(self, where: dict[str, dict[int, list[tuple[int, int]]]],
                  sure: dict[str, dict[int, list[tuple[int, int]]]] | None = None) -> None:
@@ -195,7 +197,7 @@ class Occupancy:
         where = {}
         for r in f.robots:
             g = graphs[r.id]
-            pad_in, pad = perception_pads(f, r)
+            pad_in = perception_pads(f, r)[0]
             raw: dict[int, list[tuple[int, int]]] = {}
             moved_in = _moves_in(f, r, g)
             for x, (_lo, hi, since) in g.span.items():
