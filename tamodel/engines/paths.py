@@ -62,7 +62,13 @@ from tamodel.engines.local import (
     rotation,
     step_span,
 )
-from tamodel.engines.results import CheckResult, OutOfTime, PropertyVerdict, replay_counterexample
+from tamodel.engines.results import (
+    CheckResult,
+    OutOfTime,
+    PropertyVerdict,
+    extend_counterexample,
+    replay_counterexample,
+)
 from tamodel.engines.robot_facts import FleetFacts, RobotFacts, robot_facts
 from tamodel.engines.timestamps import (
     JITTER_ENUM,
@@ -83,7 +89,6 @@ from tamodel.engines.timestamps import (
 from tamodel.engines.z3fast import fast_and, fast_or
 from tamodel.model.collision_tables import reach
 from tamodel.model.model import Model
-from tamodel.simulate import Interpreter, ListChooser
 from tamodel.trace import Choice
 
 ENGINE = "z3"
@@ -641,7 +646,7 @@ class PathBmc(SolverCalls):
                           f"{len(enc.constraints)} constraints built in "
                           f"{time.monotonic() - tb:.1f} s")
             starved = []
-            # no_stuck before all_reach (a stuck robot answers both), no_collision last
+            # no_stuck before all_reach (a stuck run answers both), no_collision last
             for k, p in enumerate(sorted(asked, key=lambda q: (q == "no_collision",
                                                                q == "all_reach"))):
                 if p not in open_props:
@@ -655,11 +660,12 @@ class PathBmc(SolverCalls):
                 elif r == z3.sat:
                     verdicts[p] = self._counterexample(enc, solver.model(), p)
                     open_props.remove(p)
-                    if p == "no_stuck" and "all_reach" in open_props:
-                        reach = _never_done(self.model, verdicts[p], self.horizon)
-                        if reach is not None:
-                            verdicts["all_reach"] = reach
-                            open_props.remove("all_reach")
+                    # the same run, gone on to the horizon, may answer others (a stuck
+                    # robot is never DONE: all_reach at once, not at the horizon cut)
+                    more = extend_counterexample(self.model, verdicts[p], open_props,
+                                                 self.horizon, ENGINE, deadline)
+                    verdicts.update(more)
+                    open_props = [q for q in open_props if q not in more]
             if starved:
                 stopped = "timeout"
                 break
@@ -731,23 +737,6 @@ def trees_free(f: FleetFacts) -> bool:
     leaves free space: positions change only along the tree)."""
     return all(f.free[f.cell(g)] for r in f.robots for route in r.routes
                for g in range(f.rbase[route], f.rbase[route] + f.rlen[route]))
-
-
-def _never_done(model: Model, stuck: PropertyVerdict, horizon: int) -> PropertyVerdict | None:
-    """all_reach from a no_stuck counterexample: a STUCK robot is final, so never DONE.
-    The stuck run's choices are re-run to the horizon in the interpreter (choices it does
-    not record take their first option); the verdict is that run's, None if it does not
-    show the violation (it always should)."""
-    assert stuck.run is not None
-    run = Interpreter(model).run(ListChooser(stuck.run.trace.choices, strict=False), horizon,
-                                 engine=ENGINE, stop_on={"all_reach"})
-    hits = [v for v in run.violations if v.property == "all_reach"]
-    if not hits:
-        return None
-    v = hits[0]
-    return PropertyVerdict("all_reach", "violated", stuck.depth, "", v.time_ms,
-                           v.detail + " (the no_stuck counterexample, run to the horizon)",
-                           v.robots, run)
 
 
 __all__ = ["ENGINE", "MAX_STATES", "PathBmc", "PathEncoding", "trees_free"]

@@ -95,3 +95,30 @@ def replay_counterexample(model: Model, name: str, depth: int, choices: Sequence
                           "interpreter does not reproduce")
     v = hits[0]
     return PropertyVerdict(name, "violated", depth, "", v.time_ms, v.detail, v.robots, run)
+
+
+def extend_counterexample(model: Model, found: PropertyVerdict, props: Sequence[str],
+                          horizon: int, engine: str, deadline: float | None = None
+                          ) -> dict[str, PropertyVerdict]:
+    """The other properties of `props` that the run of a counterexample violates when it
+    goes on to the horizon in the interpreter (the choices it does not record take their
+    first option): a real run of the model, so each such violation is a counterexample
+    too (a stuck robot is never DONE; a collision run goes on into a deadlock). Each
+    comes with its own run, stopped at its violation."""
+    assert found.run is not None
+    choices = found.run.trace.choices
+    interpreter = Interpreter(model)
+    whole = interpreter.run(ListChooser(choices, strict=False), horizon, engine=engine,
+                            stop_on=(), deadline=deadline)
+    out = {}
+    for name in props:
+        if not any(v.property == name for v in whole.violations):
+            continue
+        run = interpreter.run(ListChooser(choices, strict=False), horizon, engine=engine,
+                              stop_on={name}, deadline=deadline)
+        v = next(v for v in run.violations if v.property == name)
+        out[name] = PropertyVerdict(name, "violated", found.depth, "", v.time_ms,
+                                    f"{v.detail} (the {found.name} counterexample, run on "
+                                    "to the horizon)", v.robots, run)
+    return out
+
