@@ -32,7 +32,7 @@ from collections.abc import Callable, Sequence
 from tamodel.engines.bmc import Bmc
 from tamodel.engines.explicit import Explorer, default_max_states
 from tamodel.engines.paths import PathBmc, trees_free
-from tamodel.engines.results import CheckResult, PropertyVerdict
+from tamodel.engines.results import CheckResult, PropertyVerdict, extend_counterexample
 from tamodel.engines.robot_facts import FleetFacts, robot_facts
 from tamodel.engines.search import RandomSearch
 from tamodel.engines.timestamps import TimestampBmc
@@ -146,6 +146,11 @@ def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | No
     if not bounded:
         return symbolic_time(model, properties, horizon, say, depth, timeout)
     first = Bmc(model, bounded, horizon, say).check_until(depth, share)
+    for p in bounded:  # its counterexamples gone on to the horizon may answer others
+        v = first.properties[p]
+        wanted = [q for q in bounded if first.properties[q].verdict == "unknown"]
+        if v.verdict == "violated" and wanted:
+            first.properties.update(extend_counterexample(model, v, wanted, horizon, "bmc-z3"))
     open_props = [p for p in properties
                   if p not in bounded or first.properties[p].verdict == "unknown"]
     if not open_props:

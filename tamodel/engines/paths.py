@@ -614,7 +614,14 @@ class PathBmc(SolverCalls):
         covered = False
         checked = 0  # the last cut whose every query was answered
         size = 0
+        built = 0.0  # seconds the last cut's formula took to build
         while open_props:
+            if deadline is not None and 2 * built > deadline - time.monotonic():
+                # the next cut's formula is bigger (measured: 2-3.5x the time a cut on
+                # thesis-working-noisy), so it would end after the deadline unsolved
+                stopped = "timeout"
+                self.progress(f"z3 paths: no time left for a cut after {checked} ms")
+                break
             # all_reach is asked at the horizon only: alone, it needs no cut before it
             alone = open_props == ["all_reach"]
             cut = self.horizon if alone else min(cut, self.horizon)
@@ -639,6 +646,7 @@ class PathBmc(SolverCalls):
                 stopped = "too wide"               # the rank (never seen; see local.rank)
                 self.progress(f"z3 paths: {e}: the step unrolling takes over")
                 break
+            built = time.monotonic() - tb
             nodes = {u.r.id: len(u.graph.order) for u in enc.robots}
             stats = {"cut": cut, "nodes": nodes, "constraints": len(enc.constraints),
                      "build_s": round(time.monotonic() - tb, 2)}

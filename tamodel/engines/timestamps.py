@@ -1079,13 +1079,15 @@ class SolverCalls:
             solver.set("arith.solver", 3)
         if z3.is_false(term):
             return z3.unsat, solver
-        if deadline is not None:
+        if deadline is not None and deadline <= time.monotonic():
+            return None, solver
+        solver.add(*base)
+        solver.add(term)
+        if deadline is not None:  # after the adds: 100k constraints take seconds to add
             left = deadline - time.monotonic()
             if left <= 0:
                 return None, solver
             solver.set("timeout", max(1, int(left * 1000)))
-        solver.add(*base)
-        solver.add(term)
         self.calls += 1
         ts = time.perf_counter()
         r = solver.check()
