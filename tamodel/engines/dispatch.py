@@ -133,24 +133,25 @@ def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | No
     if _symbolic_timing(facts) or properties == ["no_livelock"]:
         say(f"z3 with symbolic time up to {horizon} ms")
         return symbolic_time(model, properties, horizon, say, depth, timeout)
-    say(f"z3 BMC up to {horizon} ms (fixed timing: the instant unrolling first)")
     # no_livelock and a provable in_free_space (`trees_free`) go to the paths engine
     bounded = [p for p in properties if p != "no_livelock" and not (
         p == "in_free_space" and trees_free(facts))]
+    if not bounded:
+        return symbolic_time(model, properties, horizon, say, depth, timeout)
+    say(f"z3 BMC up to {horizon} ms (fixed timing: the instant unrolling first)")
     # measured (docs/performance.md, session 2026-12-22, 15 s a row): where the instant
     # unrolling wins it is done in a second or two (thesis-working 1.3 s, the paths 3.0 s;
     # thesis-nonworking 1.0 s, 3.3 s), and where it does not the paths now decide
     # (random-32-32-10-n8 in 9 s, n16 in 12 s), so it gets a tenth of the budget, at most
     # 5 s; with a depth bound (its notion of depth) a quarter, at most 15 s
     share = min(5.0, timeout / 10) if depth is None else min(15.0, timeout / 4)
-    if not bounded:
-        return symbolic_time(model, properties, horizon, say, depth, timeout)
     first = Bmc(model, bounded, horizon, say).check_until(depth, share)
     for p in bounded:  # its counterexamples gone on to the horizon may answer others
         v = first.properties[p]
         wanted = [q for q in bounded if first.properties[q].verdict == "unknown"]
         if v.verdict == "violated" and wanted:
-            first.properties.update(extend_counterexample(model, v, wanted, horizon, "bmc-z3"))
+            first.properties.update(extend_counterexample(model, v, wanted, horizon,
+                                                          "bmc-z3", started + timeout))
     open_props = [p for p in properties
                   if p not in bounded or first.properties[p].verdict == "unknown"]
     if not open_props:
