@@ -194,7 +194,7 @@ class Occupancy:
         that: after each state that may decide after the graphs' cut a robot may also be
         in every cell of its route tree it can reach by moves by then (`_tail`), and what
         is sure holds up to the graphs' cut only."""
-        where = {}
+        where, sure = {}, {}
         for r in f.robots:
             g = graphs[r.id]
             pad_in = perception_pads(f, r)[0]
@@ -212,10 +212,7 @@ class Occupancy:
             if until is not None and g.cut is not None:
                 _tail(f, r, g, until, raw)
             where[r.id] = {c: _merge(iv) for c, iv in raw.items()}
-        sure = {r.id: _sure(f, r, graphs[r.id]) for r in f.robots}
-        if until is not None:
-            sure = {rid: {c: [(a, min(b, (graphs[rid].cut or 0) + 1)) for a, b in iv]
-                          for c, iv in cells.items()} for rid, cells in sure.items()}
+            sure[r.id] = _sure(f, r, g, moved_in, None if until is None else g.cut or 0)
         return cls(where, sure)
 
     def blocks(self, f: FleetFacts, r: RobotFacts, x: Local, lane: list[int], lo: int,
@@ -319,15 +316,16 @@ def pose_settled(f: FleetFacts, r: RobotFacts) -> bool:
     return (min(r.cross) - f.jitter) // 2 >= f.rate - 1
 
 
-def _sure(f: FleetFacts, r: RobotFacts, g: Graph) -> dict[int, list[tuple[int, int]]]:
+def _sure(f: FleetFacts, r: RobotFacts, g: Graph, moved_in: dict[Local, tuple[int, int]],
+          upto: int | None = None) -> dict[int, list[tuple[int, int]]]:
     """When robot r is surely perceived in which cell, up to the graph's cut: in the
     cell of every state that every path of its graph passes (`_unavoidable`) from its
-    latest decision there (earlier: the latest half event of the moves into it) to its
-    earliest half event out (forever for a final or frozen state: nothing after the cut
-    is asked). Sound because every run up to the cut is a path of the graph."""
+    latest decision there (earlier: the latest half event of the moves into it, from
+    `moved_in` = `_moves_in`) to its earliest half event out (forever for a final or
+    frozen state: nothing after the cut is asked; with `upto`, to that time only, for a
+    later cut). Sound because every run up to the cut is a path of the graph."""
     J = f.jitter
     half_out = (min(r.cross) - J + 1) // 2  # half event - crossing start, at least
-    moved_in = _moves_in(f, r, g)
     raw: dict[int, list[tuple[int, int]]] = {}
     for x in _unavoidable(g):
         lo, hi, _since = g.span[x]
@@ -337,6 +335,8 @@ def _sure(f: FleetFacts, r: RobotFacts, g: Graph) -> dict[int, list[tuple[int, i
         end = INF if not g.out[x] else min(
             lo + _turn(f, r, x, k) + (_base(f, r, x, k) - J + 1) // 2 if k in (MOVE, BACK)
             else lo + half_out for k, _y, _b in g.out[x])
+        if upto is not None:
+            end = min(end, upto + 1)
         if start < end:
             raw.setdefault(f.cell(x.g), []).append((start, end))
     return {c: _merge(iv) for c, iv in raw.items()}

@@ -649,10 +649,9 @@ class PathBmc(SolverCalls):
             built = time.monotonic() - tb
             nodes = {u.r.id: len(u.graph.order) for u in enc.robots}
             stats = {"cut": cut, "nodes": nodes, "constraints": len(enc.constraints),
-                     "build_s": round(time.monotonic() - tb, 2)}
-            self.progress(f"z3 paths: up to {cut} ms, {sum(nodes.values())} states, "
-                          f"{len(enc.constraints)} constraints built in "
-                          f"{time.monotonic() - tb:.1f} s")
+                     "build_s": round(built, 2)}
+            self.progress(f"z3 paths: up to {cut} ms, {size} states, "
+                          f"{len(enc.constraints)} constraints built in {built:.1f} s")
             starved = []
             # no_stuck before all_reach (a stuck run answers both), no_collision last
             for k, p in enumerate(sorted(asked, key=lambda q: (q == "no_collision",

@@ -121,4 +121,3 @@ def extend_counterexample(model: Model, found: PropertyVerdict, props: Sequence[
                                     f"{v.detail} (the {found.name} counterexample, run on "
                                     "to the horizon)", v.robots, run)
     return out
-
