@@ -11,7 +11,7 @@ checked at the horizon; no_livelock by a repeated state (a lasso).
 from __future__ import annotations
 
 import math
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from fractions import Fraction
 from weakref import WeakKeyDictionary
@@ -21,6 +21,8 @@ from tamodel.model.expr import And, Const, Var
 from tamodel.model.model import BadState, Deadline, Model, NoCollision
 
 Point = tuple[Fraction, Fraction]
+# one robot's case of a bad-state property: robot, message, bad, cell x, cell y
+Case = tuple[str, str, Callable[..., int], Callable[..., int], Callable[..., int]]
 
 
 @dataclass(frozen=True)
@@ -137,7 +139,7 @@ class PropertyChecker:
         self.model = model
         self.cn = cn
         self.ids = list(model.robot_ids)
-        self.bad_states = [
+        self.bad_states: list[tuple[str, list[Case]]] = [
             (p.name, [(c.robot, c.message, cn.function(c.bad), cn.function(c.cell[0]),
                        cn.function(c.cell[1])) for c in p.cases])
             for p in model.properties if isinstance(p, BadState)]
@@ -155,6 +157,7 @@ class PropertyChecker:
         self.clock = [cn.clock_index(b.clock) for b in bodies]
         self.d2 = self.collisions.distance2
         self.res = self.collisions.resolution
+        self._cases: dict[frozenset[str] | None, list[tuple[str, Case]]] = {}
 
     def position(self, s: State, k: int) -> Point:
         fx, fy, fd = self.pos[k]
@@ -164,10 +167,14 @@ class PropertyChecker:
     def state_violations(self, s: State, names: Collection[str] | None = None) -> list[Violation]:
         """Bad states of s, robot by robot (in robot order, as reports list them)."""
         out = []
-        cases = [(name, c) for name, cs in self.bad_states
-                 if names is None or name in names for c in cs]
-        order = {rid: j for j, rid in enumerate(self.ids)}
-        cases.sort(key=lambda nc: order[nc[1][0]])
+        key = None if names is None else frozenset(names)
+        cases = self._cases.get(key)
+        if cases is None:  # asked at every state of a search: sorted once per name set
+            order = {rid: j for j, rid in enumerate(self.ids)}
+            cases = sorted([(name, c) for name, cs in self.bad_states
+                            if key is None or name in key for c in cs],
+                           key=lambda nc: order[nc[1][0]])
+            self._cases[key] = cases
         for name, (rid, message, bad, cx, cy) in cases:
             if bad(s.v, s.c, s.loc):
                 out.append(Violation(name, s.time, (rid,), message,

@@ -118,6 +118,11 @@ class Interpreter:
         self.mov = [self.cn.proc_index[r.mover] for r in model.robots]
         cycle = next(p for p in model.properties if isinstance(p, NoCycle))
         self.timeless = [self.cn.clock_slot[name][0] for name in cycle.ignore_clocks]
+        # each robot's observables compiled once: `snapshot` runs at every recorded step,
+        # and looking an expression up by value hashes its whole tree (a 16-robot replay
+        # spent 3 s there)
+        self.observe = [[(ob, [self.cn.evaluator(e) for e in ob.exprs])
+                         for ob in view.observables] for view in model.robots]
 
     def mode(self, s: State, k: int) -> tuple[str, str]:
         """(mode, controller location) of robot k in s."""
@@ -136,8 +141,8 @@ class Interpreter:
                 "location": loc,
                 "mover": cn.loc_names[self.mov[k]][s.loc[self.mov[k]]],
             }
-            for ob in view.observables:
-                values = [cn.evaluate(e, s) for e in ob.exprs]
+            for ob, fns in self.observe[k]:
+                values = [fn(s.v, s.c, s.loc) for fn in fns]
                 if ob.shape == "scalar":
                     row[ob.name] = values[0]
                 elif ob.shape == "list":

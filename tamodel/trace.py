@@ -99,11 +99,22 @@ class Trace:
 
     def write(self, path: Path) -> None:
         """Write atomically (a reader never sees half a trace), streamed: a 50-robot trace
-        is 170 MB of JSON, and building it as one string first took 1.2 GB."""
+        is 170 MB of JSON, and building it as one string first took 1.2 GB. One key, one
+        choice or one step per line, each by json's C encoder (`json.dump` with an indent
+        runs the pure-Python one: 0.9 s of a 16-robot counterexample's 10 s command)."""
         def dump(out: BinaryIO) -> None:
             text = io.TextIOWrapper(out, encoding="utf-8", newline="\n")
-            json.dump(self.to_json(), text, indent=1)
-            text.write("\n")
+            fields = list(self.to_json().items())
+            text.write("{")
+            for k, (key, value) in enumerate(fields):
+                text.write("\n" + json.dumps(key) + ": ")
+                if isinstance(value, list) and value:
+                    for j, item in enumerate(value):
+                        text.write(("[\n" if j == 0 else ",\n") + json.dumps(item))
+                    text.write("\n]")
+                else:
+                    text.write(json.dumps(value))
+                text.write("," if k + 1 < len(fields) else "\n}\n")
             text.flush()
             text.detach()  # the caller closes `out`
 

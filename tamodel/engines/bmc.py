@@ -43,8 +43,11 @@ class Bmc:
     def __init__(self, model: Model, properties: Sequence[str],
                  horizon: int | None = None,
                  progress: Callable[[str], None] | None = None,
-                 collision: str = "exact") -> None:
+                 collision: str = "exact", pace: bool = False) -> None:
         self.model = model
+        # pace: stop early (stopped "pace") once the model time reached so far says the
+        # horizon is out of reach in twice the time given (dispatch's short first try)
+        self.pace = pace
         self.props = list(properties)
         self.horizon = model.horizon if horizon is None else horizon
         self.sn = SymbolicNetwork(model)
@@ -191,6 +194,9 @@ class Bmc:
                 if deadline is not None and now > deadline:
                     stopped = "timeout"
                     break
+                if self._out_of_pace(s.time, now - t_start, deadline and deadline - t_start):
+                    stopped = "pace"
+                    break
             else:
                 if open_props:
                     stopped = "depth"
@@ -198,10 +204,15 @@ class Bmc:
             stopped = "interrupted"
         except OutOfTime:
             stopped = "timeout"
+        elapsed_at_stop = time.monotonic() - t_start
         for name in open_props:
             if stopped in ("timeout", "interrupted"):
                 verdicts[name] = PropertyVerdict(name, "unknown", k, "depth",
                                                  detail=f"{stopped} at depth {k}")
+            elif stopped == "pace":
+                verdicts[name] = PropertyVerdict(
+                    name, "unknown", k, "depth", detail=f"model time {s.time} ms after "
+                    f"{elapsed_at_stop:.1f} s: too slow to reach the horizon in time")
             elif covered:
                 verdicts[name] = PropertyVerdict(name, "holds", k, "horizon",
                                                  detail=f"proved for the horizon {self.horizon} ms "
@@ -217,6 +228,15 @@ class Bmc:
         return CheckResult(ordered, k, self.horizon, covered, "z3", self.calls, self.solver_s,
                          elapsed, stopped, {"constraints": len(self.sn.constraints),
                                             "choice_vars": len(self.selects)})
+
+    def _out_of_pace(self, reached: Val, spent: float, budget: float | None) -> bool:
+        """With `pace`: after a second, the horizon lies beyond twice the budget at the
+        pace so far (solver calls only get slower with depth, so this is generous).
+        random-32-32-10-n16: 5.2 of 63.5 s of model time in 2 s, so 5 s could not
+        finish; thesis-working covers its horizon in 1.3 s."""
+        if not self.pace or not budget or not isinstance(reached, int) or reached <= 0:
+            return False
+        return spent > 1.0 and spent * self.horizon / reached > 2 * budget
 
     def _counterexample(self, name: str, k: int) -> PropertyVerdict:
         """Read the choices off the model, re-run them, and check the re-run agrees."""

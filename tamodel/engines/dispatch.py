@@ -145,7 +145,7 @@ def _z3(model: Model, properties: Sequence[str], timeout: float, depth: int | No
     # (random-32-32-10-n8 in 9 s, n16 in 12 s), so it gets a tenth of the budget, at most
     # 5 s; with a depth bound (its notion of depth) a quarter, at most 15 s
     share = min(5.0, timeout / 10) if depth is None else min(15.0, timeout / 4)
-    first = Bmc(model, bounded, horizon, say).check_until(depth, share)
+    first = Bmc(model, bounded, horizon, say, pace=depth is None).check_until(depth, share)
     for p in bounded:  # its counterexamples gone on to the horizon may answer others
         v = first.properties[p]
         wanted = [q for q in bounded if first.properties[q].verdict == "unknown"]

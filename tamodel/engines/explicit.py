@@ -126,18 +126,20 @@ class Explorer:
             out.append((end, p))
         return out
 
-    def violations(self, s: State, delay: int | None, crosses: bool) -> list[Violation]:
-        """Violations in s and over the delay after it; `crosses`: the horizon falls in it."""
-        found = self.checker.state_violations(s, self.props)
-        if "no_collision" in self.props:
+    def violations(self, s: State, delay: int | None, crosses: bool,
+                   props: Sequence[str]) -> list[Violation]:
+        """Violations of `props` (those still open) in s and over the delay after it;
+        `crosses`: the horizon falls in it."""
+        found = self.checker.state_violations(s, props)
+        if "no_collision" in props:
             hit = self.checker.collision(s, delay or 0)
             if hit:
                 found.append(hit)
-        if "all_reach" in self.props and not self.unbounded:
+        if "all_reach" in props and not self.unbounded:
             if s.time <= self.horizon and crosses and not self.checker.all_done(
                     s.v, s.c, s.loc):
                 found.append(Violation("all_reach", self.horizon, (), "not every robot DONE"))
-        if "all_reach" in self.props and self.unbounded and delay is None and not \
+        if "all_reach" in props and self.unbounded and delay is None and not \
                 self.checker.all_done(s.v, s.c, s.loc):
             found.append(Violation("all_reach", s.time, (), "a run ends with a robot not DONE"))
         return found
@@ -178,7 +180,8 @@ class Explorer:
                     else:
                         d_check = d
                     crosses = d is None or end.time + d > self.horizon
-                    for v in self.violations(end, d_check if d is not None else None, crosses):
+                    for v in self.violations(end, d_check if d is not None else None, crosses,
+                                             open_props):
                         if v.property in open_props:
                             choices = p.choices() if p else []
                             verdicts[v.property] = replay_counterexample(

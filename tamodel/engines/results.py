@@ -106,6 +106,8 @@ def extend_counterexample(model: Model, found: PropertyVerdict, props: Sequence[
     too (a stuck robot is never DONE; a collision run goes on into a deadlock). Each
     comes with its own run, stopped at its violation."""
     assert found.run is not None
+    if not props:  # nothing left to answer: no second run (n16's was 1.5 s)
+        return {}
     choices = found.run.trace.choices
     interpreter = Interpreter(model)
     whole = interpreter.run(ListChooser(choices, strict=False), horizon, engine=engine,

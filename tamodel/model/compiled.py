@@ -152,6 +152,12 @@ class CompiledNetwork:
                 )
             self.invariants.append(invs)
             self.inv_bounds.append(bounds)
+        # the edges of process k leaving location j, in declaration order: an instant asks
+        # every process for its enabled edges after every event (2.1 million times in the
+        # z3 differential test's explicit runs), and most edges leave other locations
+        self.edges_from: list[list[list[CompiledEdge]]] = [
+            [[ce for ce in edges if ce.src == j] for j in range(len(self.loc_names[k]))]
+            for k, edges in enumerate(self.edges)]
         self._evaluators: dict[Expr, Callable[..., int]] = {}
         self.priority_order = sorted(
             range(len(net.processes)), key=lambda k: (-net.processes[k].priority, k)
@@ -182,12 +188,13 @@ class CompiledNetwork:
         fn: Callable[..., int] = eval(f"lambda {args}: {body}", self.env)
         return fn
 
-    def evaluate(self, e: Expr, s: State) -> int:
-        """The value of e in s (compiled on first use, then reused)."""
+    def evaluator(self, e: Expr) -> Callable[..., int]:
+        """e as a function of (v, c, L), compiled on first use, then reused (a caller that
+        evaluates e often keeps the function: the lookup hashes e's whole tree)."""
         fn = self._evaluators.get(e)
         if fn is None:
             fn = self._evaluators[e] = self.function(e)
-        return fn(s.v, s.c, s.loc)
+        return fn
 
     def _edge(self, k: int, j: int, proc: Process, edge: Edge,
               sub: Callable[[Expr], Expr]) -> CompiledEdge:
@@ -252,10 +259,7 @@ class CompiledNetwork:
     def enabled_edges(self, s: State, k: int) -> list[tuple[CompiledEdge, tuple[int, ...]]]:
         """Edges of process k enabled in s, each with every select binding that enables it."""
         out: list[tuple[CompiledEdge, tuple[int, ...]]] = []
-        here = s.loc[k]
-        for ce in self.edges[k]:
-            if ce.src != here:
-                continue
+        for ce in self.edges_from[k][s.loc[k]]:
             if not ce.select_names:
                 if ce.guard(s.v, s.c, s.loc):
                     out.append((ce, ()))
