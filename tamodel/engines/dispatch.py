@@ -59,9 +59,17 @@ def check(model: Model, properties: Sequence[str], engine: str = "auto",
         say(f"explicit exploration of every choice up to {horizon} ms")
         bounded = [p for p in properties if p != "no_livelock"]
         budget = default_max_states(model) if max_states is None else max_states
-        result = Explorer(model, bounded, horizon, progress=say).check_until(
-            depth, timeout, max_states=budget)
-        if "no_livelock" in properties:
+        explorer = Explorer(model, bounded, horizon, progress=say)
+        result = explorer.check_until(depth, timeout, max_states=budget)
+        if "no_livelock" in properties and explorer.every_run_ends:
+            # no run goes on forever, so none repeats a state forever: the cycle search
+            # below would find none (6 of the z3 differential test's 9 explicit seconds)
+            result.properties["no_livelock"] = PropertyVerdict(
+                "no_livelock", "proved", None, "forever", detail="proved: every run ends "
+                f"before the horizon {horizon} ms (every robot DONE or STUCK, nothing due), "
+                f"so no run repeats a state forever ({result.stats['states']} states)")
+            result.properties = {p: result.properties[p] for p in properties}
+        elif "no_livelock" in properties:
             # a lasso is a property of all time: look for a cycle in the whole state graph
             left = timeout - (time.monotonic() - started)  # one budget for both explorations
             if left <= 0.05:

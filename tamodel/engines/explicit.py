@@ -89,6 +89,9 @@ class Explorer:
         self.deadline: float | None = None  # set by run()
         self.max_states: int | None = None  # set by check_until(): an instant's branches count too
         self.states: set[tuple[int, ...]] = set()
+        # set by check_until: every run was explored to its end, each before the horizon
+        # (every robot DONE or STUCK and nothing due), so no run goes on forever
+        self.every_run_ends = False
 
     def key(self, s: State) -> tuple[object, ...]:
         if not self.unbounded:
@@ -167,6 +170,7 @@ class Explorer:
         stopped = ""
         counted = 0  # states when the budget ran out, one instant's open branches included
         truncated = False
+        cut = False
         last = t0
         try:
             while stack and open_props:
@@ -191,6 +195,7 @@ class Explorer:
                                 "explicit")
                             open_props.remove(v.property)
                     if d is None or (not self.unbounded and end.time + d > self.horizon):
+                        cut = cut or d is not None  # a run still going at the horizon
                         if keep:  # a run's end: the symbolic relation stays in it
                             self.states.add(self._flat(end))
                         continue
@@ -227,6 +232,7 @@ class Explorer:
         except OutOfTime:
             stopped = "timeout"
         covered = not stack and not stopped
+        self.every_run_ends = covered and not truncated and not cut
         if graph is not None and covered and "no_livelock" in open_props:
             cycle = _cycle(graph)
             if cycle is not None:
