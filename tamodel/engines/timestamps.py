@@ -94,6 +94,9 @@ ENGINE = "z3"
 # formula in difference logic; beyond, the half event is one linear constraint
 JITTER_ENUM = 11
 SUPPORTED = ("no_collision", "in_free_space", "all_reach", "no_stuck", "no_livelock")
+# a deepening round is not started with less time left than this times what the last
+# round spent on the properties still open (a deeper round only costs more)
+ROUND_GROWTH = 1.5
 
 
 def on_scan(f: FleetFacts, phase: z3.ArithRef, t: z3.ArithRef, lo: int, hi: int
@@ -1129,6 +1132,7 @@ class TimestampBmc(SolverCalls):
         self.solver_s = 0.0
         self.cells = DurationCells(self.facts.jitter)  # kept over deepening rounds
         self.dl = False  # the current formula is in difference logic
+        self.spent: dict[str, float] = {}  # seconds per property query, this round
 
     def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
         t0 = time.monotonic()
@@ -1151,9 +1155,18 @@ class TimestampBmc(SolverCalls):
         starved: list[str] = []
         rounds = 0
         stats: dict[str, object] = {}
+        last_cost = 0.0  # what the last round spent on the properties still open
         while open_props and not stopped:
             rounds += 1
             tb = time.monotonic()
+            if deadline is not None and deadline - tb < ROUND_GROWTH * last_cost:
+                # a deeper round costs more than the last: it would end out of time, with
+                # nothing decided (random differential seed 31: 2 s left, 5 s needed)
+                stopped = "timeout"
+                self.progress(f"z3 timestamps: {deadline - tb:.1f} s left, the next round "
+                              f"needs more than {last_cost:.1f} s")
+                break
+            self.spent = {}
             try:
                 # states past the horizon frozen: a robot whose every state is final or
                 # past it within its depth needs no deeper unrolling
@@ -1215,6 +1228,8 @@ class TimestampBmc(SolverCalls):
                 break
             if stopped or not open_props:
                 break
+            last_cost = time.monotonic() - tb - sum(t for p, t in self.spent.items()
+                                                    if p not in open_props)
             model = cov_solver.model()
             short = [rid for rid, term in cov.items()
                      if z3.is_true(model.eval(term, model_completion=True))]
@@ -1266,7 +1281,8 @@ class TimestampBmc(SolverCalls):
         time is noted as starved."""
         tq = time.monotonic()
         r, solver = self._solve(enc, enc.constraints, q, share)
-        self.progress(f"  {q.name}: {r} in {time.monotonic() - tq:.2f} s")
+        self.spent[q.name] = time.monotonic() - tq
+        self.progress(f"  {q.name}: {r} in {self.spent[q.name]:.2f} s")
         if r is None:
             starved.append(q.name)
         elif r == z3.sat:
