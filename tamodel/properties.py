@@ -159,6 +159,11 @@ class PropertyChecker:
         self.res = self.collisions.resolution
         self._cases: dict[frozenset[str] | None, list[tuple[str, Case]]] = {}
 
+    def _centre(self, s: State, k: int) -> tuple[int, int, int]:
+        """Robot k's centre in s as integers (X, Y, D): the point (X/D, Y/D), D > 0."""
+        fx, fy, fd = self.pos[k]
+        return fx(s.v, s.c, s.loc), fy(s.v, s.c, s.loc), fd(s.v, s.c, s.loc)
+
     def position(self, s: State, k: int) -> Point:
         fx, fy, fd = self.pos[k]
         d = fd(s.v, s.c, s.loc)
@@ -198,21 +203,35 @@ class PropertyChecker:
         if pairs is None:
             pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
         end = self.cn.delay(s, delay)
-        at_start: dict[int, Point] = {}  # each robot's positions once, whatever the pairs
-        at_end: dict[int, Point] = {}
+        # each robot's centres once, whatever the pairs, as integers (X, Y, D) for X/D, Y/D
+        at_start: dict[int, tuple[int, int, int]] = {}
+        at_end: dict[int, tuple[int, int, int]] = {}
         for k in {k for pair in pairs for k in pair}:
-            at_start[k], at_end[k] = self.position(s, k), self.position(end, k)
+            at_start[k], at_end[k] = self._centre(s, k), self._centre(end, k)
         found: tuple[float, int, int, Fraction] | None = None
         for a, b in pairs:
             d2 = self.d2[a][b]
-            pa0, pb0, pa1, pb1 = at_start[a], at_start[b], at_end[a], at_end[b]
-            r0 = (pa0[0] - pb0[0], pa0[1] - pb0[1])
-            r1 = (pa1[0] - pb1[0], pa1[1] - pb1[1])
-            _, dist2 = closest_approach(r0, r1)
-            if dist2 < d2:
+            (xa0, ya0, da0), (xb0, yb0, db0) = at_start[a], at_start[b]
+            (xa1, ya1, da1), (xb1, yb1, db1) = at_end[a], at_end[b]
+            # the relative motion r0 -> r1 over a common denominator n, and its closest
+            # approach to the origin as closest_approach gives it, in integers (the
+            # Fraction arithmetic was half of every exact test)
+            n = math.lcm(da0, db0, da1, db1)
+            x0, y0 = xa0 * (n // da0) - xb0 * (n // db0), ya0 * (n // da0) - yb0 * (n // db0)
+            x1, y1 = xa1 * (n // da1) - xb1 * (n // db1), ya1 * (n // da1) - yb1 * (n // db1)
+            wx, wy = x1 - x0, y1 - y0
+            ww = wx * wx + wy * wy
+            if ww == 0:
+                num, den = x0 * x0 + y0 * y0, n * n
+            else:  # nearest at u = t / ww along the motion
+                t = min(ww, max(0, -(x0 * wx + y0 * wy)))
+                cx, cy = ww * x0 + t * wx, ww * y0 + t * wy
+                num, den = cx * cx + cy * cy, n * n * ww * ww
+            if d2.denominator * num < d2.numerator * den:  # closer than the limit
+                r0, r1 = (Fraction(x0, n), Fraction(y0, n)), (Fraction(x1, n), Fraction(y1, n))
                 u = first_entry(r0, r1, d2)
                 if found is None or u < found[0]:
-                    found = (u, a, b, dist2)
+                    found = (u, a, b, Fraction(num, den))
         if found is None:
             return None
         u, a, b, dist2 = found
