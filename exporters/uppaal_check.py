@@ -273,7 +273,9 @@ def _strip_comments(text: str) -> str:
 def parse_declarations(text: str, problems: list[str]) -> dict[str, Decl]:
     out: dict[str, Decl] = {}
     for stmt in _strip_comments(text).split(";"):
-        stmt = " ".join(stmt.split())
+        # whitespace normalized in the head only: an initializer can be a million values
+        head, eq, init = stmt.partition("=")
+        stmt = " ".join(head.split()) + (" = " + init.strip() if eq else "")
         if not stmt:
             continue
         m = _DECL.match(stmt)
@@ -298,7 +300,8 @@ def parse_declarations(text: str, problems: list[str]) -> dict[str, Decl]:
                 problems.append(f"{name}: a constant without a value")
             if lo_i > hi_i:
                 problems.append(f"{name}: empty range [{lo_i},{hi_i}]")
-            bad = [v for v in values if not lo_i <= v <= hi_i]
+            bad = [v for v in values if not lo_i <= v <= hi_i] if values and (
+                min(values) < lo_i or max(values) > hi_i) else []
             if bad:
                 problems.append(f"{name}: values {bad[:3]} outside [{lo_i},{hi_i}]")
             decl = Decl("table" if const else "int", lo_i, hi_i, n, values)

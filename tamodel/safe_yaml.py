@@ -10,6 +10,8 @@ a key given twice in one mapping and accepts merge keys (`<<: *defaults`).
 
 from __future__ import annotations
 
+import copy
+from collections import OrderedDict
 from collections.abc import Hashable
 from pathlib import Path
 from typing import Any
@@ -99,8 +101,25 @@ def _expanded_size(root: yaml.Node) -> int:
     return visit(root, 0)
 
 
+# documents parsed in this process, by their text (most recent last): a test suite or a
+# sweep reads the same few scenario and map files hundreds of times, and the pure-Python
+# loader (the limits need its composer) takes milliseconds per file; a copy is handed
+# out, so a caller may edit what it gets
+_PARSED: OrderedDict[str, object] = OrderedDict()
+PARSED_CACHE_SIZE = 64
+
+
 def load_yaml_text(text: str, path: Path) -> object:
     """Parse one YAML document; every syntax problem and limit is an InputError."""
+    if text not in _PARSED:
+        _PARSED[text] = _parse(text, path)
+        while len(_PARSED) > PARSED_CACHE_SIZE:
+            _PARSED.popitem(last=False)
+    _PARSED.move_to_end(text)
+    return copy.deepcopy(_PARSED[text])
+
+
+def _parse(text: str, path: Path) -> object:
     try:
         return yaml.load(text, Loader=LimitedLoader)
     except _LimitError as exc:

@@ -292,6 +292,7 @@ def test_all_five_thesis_routes_cell_by_cell(name: str) -> None:
         assert [sc.map.cell_to_pixel(c) for c in route] == THESIS_ROUTES[r.id], r.id
 
 
+@pytest.mark.xdist_group("thesis-nonworking")  # its worker builds it
 def test_the_model_drives_the_checked_route() -> None:
     """check --json `route` and the route tree's route 0 are one and the same."""
     sc = load_scenario(SCENARIOS / "thesis-nonworking.yaml")

@@ -26,6 +26,9 @@ from tamodel.trace_view import TraceView, Wait
 
 ROOT = Path(__file__).resolve().parent.parent
 Case = tuple[RobotSystem, Trace]
+# the module's cases are thesis-working's run and thesis-nonworking-noisy's: on the worker
+# that builds thesis-working anyway (tests/conftest.py), not a second build elsewhere
+pytestmark = pytest.mark.xdist_group("thesis-working")
 
 
 def _case(name: str) -> Case:

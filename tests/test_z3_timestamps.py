@@ -55,9 +55,13 @@ PROPS = ["no_collision", "in_free_space", "all_reach", "no_stuck", "no_livelock"
 SEEDS = range(66)
 GROUPS = 3
 EXPLICIT_STATES = 4000  # the explicit engine's state budget per exploration (--max-states)
+# each z3 engine's time per draw: one draw (seed 31) takes the step unrolling 5-8 s
+# (it decides no_collision in 5 s and nothing more by 8 s); every other draw takes both
+# engines under 3 s
+Z3_LIMIT_S = 6
 # whole-run thresholds: draws compared (valid, within the budget), compared verdicts,
 # and of them violated and holds/proved (measured: 58 draws, 287 compared, 35 violated,
-# 252 holds; the margin is for z3's 8 s limit on a loaded machine)
+# 252 holds; the margin is for z3's time limit on a loaded machine)
 MIN_SCENARIOS, MIN_COMPARED, MIN_VIOLATED, MIN_HOLDS = 54, 250, 18, 210
 
 
@@ -141,7 +145,7 @@ def test_z3_equals_explicit(seed: int, room: Path, tmp_path: Path) -> None:
         return
     for name, engine in ENGINES.items():
         tally = TALLY[name, seed % GROUPS]
-        z3 = engine(model, PROPS).check_until(None, 8)
+        z3 = engine(model, PROPS).check_until(None, Z3_LIMIT_S)
         tally["scenarios"] += 1
         for p in PROPS:
             e, z = explicit.properties[p].verdict, z3.properties[p].verdict

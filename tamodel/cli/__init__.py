@@ -9,6 +9,7 @@ circle.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 from collections.abc import Sequence
@@ -75,8 +76,15 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+@functools.cache
+def _parser() -> argparse.ArgumentParser:
+    """One parser per process: a test suite (or a sweep worker) runs many commands in
+    one, and building the parser took 5 ms each time; parsing leaves it unchanged."""
+    return parser()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    args = _parser().parse_args(argv)
     try:
         code: int = args.func(args)
     except InputError as e:
