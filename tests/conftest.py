@@ -21,10 +21,17 @@ docs/performance.md "Session 2026-12-17c"); everything else keeps pytest's order
 order changes when the tests run, never what they check.
 
 (c) and (d): below, at the imports and in pytest_configure.
+
+(e) Garbage collection: the models kept by (a) are millions of long-lived objects, and
+every full collection walked all of them again (measured: 20 s of collector time in the
+two workers of one suite run, a tenth of it). After each test its garbage is collected
+and what survives is frozen (`gc.freeze`: never walked again); what a later test frees
+of it is only memory held to the end of the session, and the caches free nothing.
 """
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 from pathlib import Path
@@ -122,3 +129,10 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         return RANK.get(item.nodeid.split("[")[0], len(RANK))
 
     items.sort(key=rank)  # stable: the order inside a group and among the rest is kept
+
+
+def pytest_runtest_teardown(item: pytest.Item) -> None:
+    """(e): the test's garbage collected, its survivors frozen (only the objects created
+    since the last freeze are walked, so this costs what the test allocated)."""
+    gc.collect()
+    gc.freeze()
