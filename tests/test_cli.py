@@ -423,6 +423,7 @@ def test_prove_merge2(tmp_path: Path) -> None:
 
 # -- 8. timeout ----------------------------------------------------------------------------
 @pytest.mark.xdist_group("thesis-working-noisy")  # its worker has the model built
+@pytest.mark.xdist_group("thesis-working-noisy")  # its worker has the model built
 def test_timeout_is_unknown_verdict(tmp_path: Path) -> None:
     """A run out of time is verdict `unknown`, exit 3, and stops close to the limit (the
     exit code a shell sees for it: tests/test_hostile_input.py, in a subprocess)."""
