@@ -55,10 +55,9 @@ PROPS = ["no_collision", "in_free_space", "all_reach", "no_stuck", "no_livelock"
 SEEDS = range(66)
 GROUPS = 3
 EXPLICIT_STATES = 4000  # the explicit engine's state budget per exploration (--max-states)
-# each z3 engine's time per draw: one draw (seed 31) takes the step unrolling 5-8 s
-# (it decides no_collision in 5 s and nothing more by 8 s); every other draw takes both
-# engines under 3 s
-Z3_LIMIT_S = 6
+# each z3 engine's time per draw (seed 31's step unrolling finds its collision at
+# 4.7-5.6 s and decides nothing more; 6 s lost that verdict on a loaded run)
+Z3_LIMIT_S = 8
 # whole-run thresholds: draws compared (valid, within the budget), compared verdicts,
 # and of them violated and holds/proved (measured: 58 draws, 287 compared, 35 violated,
 # 252 holds; the margin is for z3's time limit on a loaded machine)

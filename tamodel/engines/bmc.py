@@ -46,7 +46,8 @@ class Bmc:
                  collision: str = "exact", pace: bool = False) -> None:
         self.model = model
         # pace: stop early (stopped "pace") once the model time reached so far says the
-        # horizon is out of reach in twice the time given (dispatch's short first try)
+        # horizon is out of reach in three times the time given (dispatch's short first
+        # try)
         self.pace = pace
         self.props = list(properties)
         self.horizon = model.horizon if horizon is None else horizon
@@ -230,13 +231,14 @@ class Bmc:
                                             "choice_vars": len(self.selects)})
 
     def _out_of_pace(self, reached: Val, spent: float, budget: float | None) -> bool:
-        """With `pace`: after a second, the horizon lies beyond twice the budget at the
-        pace so far (solver calls only get slower with depth, so this is generous).
-        random-32-32-10-n16: 5.2 of 63.5 s of model time in 2 s, so 5 s could not
-        finish; thesis-working covers its horizon in 1.3 s."""
+        """With `pace`: after a second, the horizon lies beyond three times the budget at
+        the pace so far (solver calls only get slower with depth, so this is generous).
+        random-32-32-10-n16: 5.2 of 63.5 s of model time in 2 s, 25 s at that pace, so
+        5 s could not finish; warehouse-10-aisles covers its horizon in 1.5 s and
+        thesis-working in 1.3 s, which a machine three times slower still keeps."""
         if not self.pace or not budget or not isinstance(reached, int) or reached <= 0:
             return False
-        return spent > 1.0 and spent * self.horizon / reached > 2 * budget
+        return spent > 1.0 and spent * self.horizon / reached > 3 * budget
 
     def _counterexample(self, name: str, k: int) -> PropertyVerdict:
         """Read the choices off the model, re-run them, and check the re-run agrees."""
