@@ -273,7 +273,10 @@ class CompiledNetwork:
         self, s: State
     ) -> tuple[int, list[tuple[CompiledEdge, tuple[int, ...]]]] | None:
         """The process that fires next (highest priority, then declaration order)."""
+        loc, leaving = s.loc, self.edges_from
         for k in self.priority_order:
+            if not leaving[k][loc[k]]:  # no edge leaves its location (no call needed)
+                continue
             options = self.enabled_edges(s, k)
             if options:
                 edges = {id(ce) for ce, _ in options}
