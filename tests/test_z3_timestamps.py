@@ -182,9 +182,12 @@ def scenario(name: str) -> Any:
 
 
 def test_small_perceive_holds_for_the_horizon() -> None:
-    """Two robots with free phases: holds, complete for the horizon, in one round."""
+    """Two robots with free phases: holds, complete for the horizon, in one round
+    (in_free_space proved outright from the route trees, as the paths engine does)."""
     r = TimestampBmc(scenario("small-perceive"), PROPS[:4]).check_until(None, 60)
-    for p in PROPS[:4]:
+    assert (r.properties["in_free_space"].verdict, r.properties["in_free_space"].scope) == \
+        ("proved", "forever")
+    for p in ("no_collision", "all_reach", "no_stuck"):
         assert r.properties[p].verdict == "holds"
         assert r.properties[p].scope == "horizon"
     assert r.covered

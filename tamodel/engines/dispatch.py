@@ -31,11 +31,11 @@ from collections.abc import Callable, Sequence
 
 from tamodel.engines.bmc import Bmc
 from tamodel.engines.explicit import Explorer, default_max_states
-from tamodel.engines.paths import PathBmc, trees_free
+from tamodel.engines.paths import PathBmc
 from tamodel.engines.results import CheckResult, PropertyVerdict, extend_counterexample
 from tamodel.engines.robot_facts import FleetFacts, robot_facts
 from tamodel.engines.search import RandomSearch
-from tamodel.engines.timestamps import TimestampBmc
+from tamodel.engines.timestamps import TimestampBmc, trees_free
 from tamodel.model.model import Model
 
 ENGINES = ("auto", "explicit", "z3", "search")

@@ -78,6 +78,7 @@ from tamodel.engines.timestamps import (
     _around,
     _by_cell,
     _meets,
+    free_space_verdict,
     livelock_verdict,
     member,
     on_scan,
@@ -586,10 +587,9 @@ class PathBmc(SolverCalls):
         deadline = t0 + timeout if timeout else None
         verdicts: dict[str, PropertyVerdict] = {}
         open_props = [p for p in self.props if p != "no_livelock"]
-        if "in_free_space" in open_props and trees_free(self.facts):
-            verdicts["in_free_space"] = PropertyVerdict(
-                "in_free_space", "proved", None, "forever", detail="proved: every cell of "
-                "every robot's route tree is free, and a robot stands only on its tree")
+        free = free_space_verdict(self.facts) if "in_free_space" in open_props else None
+        if free is not None:
+            verdicts["in_free_space"] = free
             open_props.remove("in_free_space")
         stopped = ""
         if "no_livelock" in self.props:
@@ -739,11 +739,4 @@ class PathBmc(SolverCalls):
         return replay_counterexample(self.model, name, steps, choices, self.horizon, ENGINE)
 
 
-def trees_free(f: FleetFacts) -> bool:
-    """Every route position of every robot's route tree is a free cell (then no run
-    leaves free space: positions change only along the tree)."""
-    return all(f.free[f.cell(g)] for r in f.robots for route in r.routes
-               for g in range(f.rbase[route], f.rbase[route] + f.rlen[route]))
-
-
-__all__ = ["ENGINE", "MAX_STATES", "PathBmc", "PathEncoding", "trees_free"]
+__all__ = ["ENGINE", "MAX_STATES", "PathBmc", "PathEncoding"]

@@ -81,6 +81,7 @@ from tamodel.engines.results import (
     CheckResult,
     OutOfTime,
     PropertyVerdict,
+    extend_counterexample,
     replay_counterexample,
 )
 from tamodel.engines.robot_facts import FleetFacts, RobotFacts, robot_facts
@@ -945,6 +946,22 @@ def spurious_hits(hits: list[Hit], cells: DurationCells, m: z3.ModelRef
     return out
 
 
+def trees_free(f: FleetFacts) -> bool:
+    """Every route position of every robot's route tree is a free cell (then no run
+    leaves free space: positions change only along the tree)."""
+    return all(f.free[f.cell(g)] for r in f.robots for route in r.routes
+               for g in range(f.rbase[route], f.rbase[route] + f.rlen[route]))
+
+
+def free_space_verdict(f: FleetFacts) -> PropertyVerdict | None:
+    """in_free_space proved from the route trees alone (`trees_free`), else None."""
+    if not trees_free(f):
+        return None
+    return PropertyVerdict(
+        "in_free_space", "proved", None, "forever", detail="proved: every cell of every "
+        "robot's route tree is free, and a robot stands only on its tree")
+
+
 def livelock_verdict(f: FleetFacts, deadline: float | None) -> PropertyVerdict:
     """no_livelock from the robots' control graphs: acyclic means no cycle exists."""
     graphs = {r.id: explore(f, r, 0, graph=True, deadline=deadline) for r in f.robots}
@@ -1133,6 +1150,7 @@ class TimestampBmc(SolverCalls):
         self.cells = DurationCells(self.facts.jitter)  # kept over deepening rounds
         self.dl = False  # the current formula is in difference logic
         self.spent: dict[str, float] = {}  # seconds per property query, this round
+        self.deadline: float | None = None  # of the running check_until
 
     def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
         t0 = time.monotonic()
@@ -1140,6 +1158,11 @@ class TimestampBmc(SolverCalls):
         f = self.facts
         verdicts: dict[str, PropertyVerdict] = {}
         open_props = [p for p in self.props]
+        self.deadline = deadline
+        free = free_space_verdict(f) if "in_free_space" in open_props else None
+        if free is not None:
+            verdicts["in_free_space"] = free
+            open_props.remove("in_free_space")
         stopped = ""
         try:
             if "no_livelock" in open_props:
@@ -1161,7 +1184,8 @@ class TimestampBmc(SolverCalls):
             tb = time.monotonic()
             if deadline is not None and deadline - tb < ROUND_GROWTH * last_cost:
                 # a deeper round costs more than the last: it would end out of time, with
-                # nothing decided (random differential seed 31: 2 s left, 5 s needed)
+                # nothing decided (differential seed 31: 2.4 s left after a round that
+                # spent 1.6 s on what is still open, and the next one timed out)
                 stopped = "timeout"
                 self.progress(f"z3 timestamps: {deadline - tb:.1f} s left, the next round "
                               f"needs more than {last_cost:.1f} s")
@@ -1198,6 +1222,8 @@ class TimestampBmc(SolverCalls):
             last = [q for q in queries if q.name == "no_collision"]
             starved = []
             for k, q in enumerate(cheap):
+                if q.name not in open_props:  # answered by an earlier counterexample's run
+                    continue
                 tq = time.monotonic()
                 self._ask(enc, q, None if deadline is None else
                           tq + (deadline - tq) / (len(queries) - k + 1),
@@ -1216,6 +1242,8 @@ class TimestampBmc(SolverCalls):
                                         else tq + (deadline - tq) / (1 + len(last)))
             self.progress(f"  coverage: {r} in {time.monotonic() - tq:.2f} s")
             for q in last:
+                if q.name not in open_props:
+                    continue
                 tq = time.monotonic()
                 self._ask(enc, q, None if deadline is None else deadline if r == z3.unsat
                           else tq + (deadline - tq) / 2, verdicts, open_props, starved)
@@ -1289,6 +1317,11 @@ class TimestampBmc(SolverCalls):
             verdicts[q.name] = self._counterexample(enc, solver.model(), q.name,
                                                     {u.r.id: u.depth for u in enc.robots})
             open_props.remove(q.name)
+            # the same run, gone on to the horizon, may answer others (as in the paths)
+            more = extend_counterexample(self.model, verdicts[q.name], open_props,
+                                         self.horizon, ENGINE, self.deadline)
+            verdicts.update(more)
+            open_props[:] = [p for p in open_props if p not in more]
 
     def _livelock(self, deadline: float | None) -> PropertyVerdict:
         return livelock_verdict(self.facts, deadline)
