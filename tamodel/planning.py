@@ -293,11 +293,6 @@ class GridPlanner:
         return self.merge_zigzag(path, blocked)
 
 
-def adjacent4(a: Cell, b: Cell) -> bool:
-    """One straight unit move apart."""
-    return abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
-
-
 def zigzag_skips(
     path: Sequence[Cell], may_skip: Callable[[Cell, Cell, Cell], bool] | None = None
 ) -> list[bool]:
@@ -311,8 +306,14 @@ def zigzag_skips(
     """
     skipped = [False] * len(path)
     for i in range(2, len(path) - 1):
+        if skipped[i - 1]:
+            continue
         prev, here, nxt = path[i - 1], path[i], path[i + 1]
-        if skipped[i - 1] or not (adjacent4(prev, here) and adjacent4(here, nxt)):
+        # prev, here and here, nxt each one straight unit move apart, written out (a
+        # route tree's build runs this for every point of every detour: 270,000 times
+        # for warehouse-10)
+        if abs(prev[0] - here[0]) + abs(prev[1] - here[1]) != 1 or \
+                abs(here[0] - nxt[0]) + abs(here[1] - nxt[1]) != 1:
             continue
         if may_skip is None or may_skip(prev, here, nxt):
             skipped[i] = True
