@@ -25,8 +25,9 @@ order changes when the tests run, never what they check.
 (e) Garbage collection: the models kept by (a) are millions of long-lived objects, and
 every full collection walked all of them again (measured: 20 s of collector time in the
 two workers of one suite run, a tenth of it). After each test its garbage is collected
-and what survives is frozen (`gc.freeze`: never walked again); what a later test frees
-of it is only memory held to the end of the session, and the caches free nothing.
+and what survives is frozen (`gc.freeze`: never walked again). A frozen object is still
+freed when its last reference goes; only a cycle of frozen objects that a later test
+drops stays until the session ends (the caches drop nothing).
 """
 
 from __future__ import annotations
