@@ -61,27 +61,10 @@ def check(model: Model, properties: Sequence[str], engine: str = "auto",
         budget = default_max_states(model) if max_states is None else max_states
         explorer = Explorer(model, bounded, horizon, progress=say)
         result = explorer.check_until(depth, timeout, max_states=budget)
-        if "no_livelock" in properties and explorer.every_run_ends:
-            # no run goes on forever, so none repeats a state forever: the cycle search
-            # below would find none (6 of the z3 differential test's 9 explicit seconds)
-            result.properties["no_livelock"] = PropertyVerdict(
-                "no_livelock", "proved", None, "forever", detail="proved: every run ends "
-                f"before the horizon {horizon} ms (every robot DONE or STUCK, nothing due), "
-                f"so no run repeats a state forever ({result.stats['states']} states)")
-            result.properties = {p: result.properties[p] for p in properties}
-        elif "no_livelock" in properties:
-            # a lasso is a property of all time: look for a cycle in the whole state graph
-            left = timeout - (time.monotonic() - started)  # one budget for both explorations
-            if left <= 0.05:
-                result.properties["no_livelock"] = PropertyVerdict(
-                    "no_livelock", "unknown", None, "", detail="timeout before the search "
-                    "for a cycle could start")
-            else:
-                say("no_livelock: exploring the whole (clock-capped) state space for a cycle")
-                loops = Explorer(model, ["no_livelock"], None, unbounded=True,
-                                 progress=say).check_until(None, left, max_states=budget)
-                result.properties["no_livelock"] = loops.properties["no_livelock"]
-                result.stopped = result.stopped or loops.stopped
+        if "no_livelock" in properties:
+            result.properties["no_livelock"] = _livelock(
+                model, explorer, result, horizon, timeout - (time.monotonic() - started),
+                budget, say)
             result.properties = {p: result.properties[p] for p in properties}
         return result
     if engine == "z3":
@@ -104,6 +87,28 @@ def check(model: Model, properties: Sequence[str], engine: str = "auto",
                     f"enumerate, and z3 with symbolic time did not finish ({v.detail})")
         result.engine = "search+z3"
     return result
+
+
+def _livelock(model: Model, explorer: Explorer, result: CheckResult, horizon: int,
+              left: float, budget: int, say: Callable[[str], None]) -> PropertyVerdict:
+    """no_livelock after the bounded exploration `explorer` made (`result`), with `left`
+    seconds of the one budget both share."""
+    if explorer.every_run_ends:
+        # no run goes on forever, so none repeats a state forever: the cycle search
+        # would find none (6 of the z3 differential test's 9 explicit seconds)
+        return PropertyVerdict(
+            "no_livelock", "proved", None, "forever", detail="proved: every run ends "
+            f"before the horizon {horizon} ms (every robot DONE or STUCK, nothing due), "
+            f"so no run repeats a state forever ({result.stats['states']} states)")
+    if left <= 0.05:
+        return PropertyVerdict("no_livelock", "unknown", None, "", detail="timeout before "
+                               "the search for a cycle could start")
+    # a lasso is a property of all time: look for a cycle in the whole state graph
+    say("no_livelock: exploring the whole (clock-capped) state space for a cycle")
+    loops = Explorer(model, ["no_livelock"], None, unbounded=True,
+                     progress=say).check_until(None, left, max_states=budget)
+    result.stopped = result.stopped or loops.stopped
+    return loops.properties["no_livelock"]
 
 
 def symbolic_time(model: Model, properties: Sequence[str], horizon: int,

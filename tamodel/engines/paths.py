@@ -66,7 +66,7 @@ from tamodel.engines.results import (
     CheckResult,
     OutOfTime,
     PropertyVerdict,
-    extend_counterexample,
+    record_counterexample,
     replay_counterexample,
 )
 from tamodel.engines.robot_facts import FleetFacts, RobotFacts, robot_facts
@@ -78,10 +78,10 @@ from tamodel.engines.timestamps import (
     _around,
     _by_cell,
     _meets,
-    free_space_verdict,
     livelock_verdict,
     member,
     on_scan,
+    prove_free_space,
     seen_cells,
     spurious_hits,
     zmax,
@@ -587,10 +587,7 @@ class PathBmc(SolverCalls):
         deadline = t0 + timeout if timeout else None
         verdicts: dict[str, PropertyVerdict] = {}
         open_props = [p for p in self.props if p != "no_livelock"]
-        free = free_space_verdict(self.facts) if "in_free_space" in open_props else None
-        if free is not None:
-            verdicts["in_free_space"] = free
-            open_props.remove("in_free_space")
+        prove_free_space(self.facts, verdicts, open_props)
         stopped = ""
         if "no_livelock" in self.props:
             try:
@@ -665,14 +662,12 @@ class PathBmc(SolverCalls):
                 if r is None:
                     starved.append(p)
                 elif r == z3.sat:
-                    verdicts[p] = self._counterexample(enc, solver.model(), p)
-                    open_props.remove(p)
-                    # the same run, gone on to the horizon, may answer others (a stuck
+                    # its run, gone on to the horizon, may answer others (a stuck
                     # robot is never DONE: all_reach at once, not at the horizon cut)
-                    more = extend_counterexample(self.model, verdicts[p], open_props,
-                                                 self.horizon, ENGINE, deadline)
-                    verdicts.update(more)
-                    open_props = [q for q in open_props if q not in more]
+                    record_counterexample(self.model,
+                                          self._counterexample(enc, solver.model(), p),
+                                          verdicts, open_props, self.horizon, ENGINE,
+                                          deadline)
             if starved:
                 stopped = "timeout"
                 break

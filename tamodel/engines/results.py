@@ -123,3 +123,15 @@ def extend_counterexample(model: Model, found: PropertyVerdict, props: Sequence[
                                     f"{v.detail} (the {found.name} counterexample, run on "
                                     "to the horizon)", v.robots, run)
     return out
+
+
+def record_counterexample(model: Model, found: PropertyVerdict,
+                          verdicts: dict[str, PropertyVerdict], open_props: list[str],
+                          horizon: int, engine: str, deadline: float | None) -> None:
+    """Record `found` and take it off `open_props`, then let its run, gone on to the
+    horizon, answer the others it violates (`extend_counterexample`); in place."""
+    verdicts[found.name] = found
+    open_props.remove(found.name)
+    more = extend_counterexample(model, found, open_props, horizon, engine, deadline)
+    verdicts.update(more)
+    open_props[:] = [p for p in open_props if p not in more]

@@ -81,7 +81,7 @@ from tamodel.engines.results import (
     CheckResult,
     OutOfTime,
     PropertyVerdict,
-    extend_counterexample,
+    record_counterexample,
     replay_counterexample,
 )
 from tamodel.engines.robot_facts import FleetFacts, RobotFacts, robot_facts
@@ -953,13 +953,15 @@ def trees_free(f: FleetFacts) -> bool:
                for g in range(f.rbase[route], f.rbase[route] + f.rlen[route]))
 
 
-def free_space_verdict(f: FleetFacts) -> PropertyVerdict | None:
-    """in_free_space proved from the route trees alone (`trees_free`), else None."""
-    if not trees_free(f):
-        return None
-    return PropertyVerdict(
-        "in_free_space", "proved", None, "forever", detail="proved: every cell of every "
-        "robot's route tree is free, and a robot stands only on its tree")
+def prove_free_space(f: FleetFacts, verdicts: dict[str, PropertyVerdict],
+                     open_props: list[str]) -> None:
+    """in_free_space, if it is open, proved from the route trees alone (`trees_free`)
+    and taken off `open_props`; in place."""
+    if "in_free_space" in open_props and trees_free(f):
+        verdicts["in_free_space"] = PropertyVerdict(
+            "in_free_space", "proved", None, "forever", detail="proved: every cell of "
+            "every robot's route tree is free, and a robot stands only on its tree")
+        open_props.remove("in_free_space")
 
 
 def livelock_verdict(f: FleetFacts, deadline: float | None) -> PropertyVerdict:
@@ -1150,7 +1152,6 @@ class TimestampBmc(SolverCalls):
         self.cells = DurationCells(self.facts.jitter)  # kept over deepening rounds
         self.dl = False  # the current formula is in difference logic
         self.spent: dict[str, float] = {}  # seconds per property query, this round
-        self.deadline: float | None = None  # of the running check_until
 
     def check_until(self, bound: int | None = None, timeout: float | None = None) -> CheckResult:
         t0 = time.monotonic()
@@ -1158,11 +1159,7 @@ class TimestampBmc(SolverCalls):
         f = self.facts
         verdicts: dict[str, PropertyVerdict] = {}
         open_props = [p for p in self.props]
-        self.deadline = deadline
-        free = free_space_verdict(f) if "in_free_space" in open_props else None
-        if free is not None:
-            verdicts["in_free_space"] = free
-            open_props.remove("in_free_space")
+        prove_free_space(f, verdicts, open_props)
         stopped = ""
         try:
             if "no_livelock" in open_props:
@@ -1227,7 +1224,7 @@ class TimestampBmc(SolverCalls):
                 tq = time.monotonic()
                 self._ask(enc, q, None if deadline is None else
                           tq + (deadline - tq) / (len(queries) - k + 1),
-                          verdicts, open_props, starved)
+                          verdicts, open_props, starved, deadline)
             if not open_props or (starved and set(starved) >= set(open_props)):
                 stopped = "timeout" if starved else stopped
                 break
@@ -1246,7 +1243,8 @@ class TimestampBmc(SolverCalls):
                     continue
                 tq = time.monotonic()
                 self._ask(enc, q, None if deadline is None else deadline if r == z3.unsat
-                          else tq + (deadline - tq) / 2, verdicts, open_props, starved)
+                          else tq + (deadline - tq) / 2, verdicts, open_props, starved,
+                          deadline)
             if starved or r is None:
                 stopped = "timeout"
             # a query that ran out of time does not waste the others' answers: with the
@@ -1304,9 +1302,10 @@ class TimestampBmc(SolverCalls):
 
     def _ask(self, enc: Encoding, q: Query, share: float | None,
              verdicts: dict[str, PropertyVerdict], open_props: list[str],
-             starved: list[str]) -> None:
-        """One property query of a round: a model is a counterexample (replayed), out of
-        time is noted as starved."""
+             starved: list[str], deadline: float | None) -> None:
+        """One property query of a round: a model is a counterexample (replayed, then
+        run on to the horizon, which may answer others by `deadline`), out of time is
+        noted as starved."""
         tq = time.monotonic()
         r, solver = self._solve(enc, enc.constraints, q, share)
         self.spent[q.name] = time.monotonic() - tq
@@ -1314,14 +1313,10 @@ class TimestampBmc(SolverCalls):
         if r is None:
             starved.append(q.name)
         elif r == z3.sat:
-            verdicts[q.name] = self._counterexample(enc, solver.model(), q.name,
-                                                    {u.r.id: u.depth for u in enc.robots})
-            open_props.remove(q.name)
-            # the same run, gone on to the horizon, may answer others (as in the paths)
-            more = extend_counterexample(self.model, verdicts[q.name], open_props,
-                                         self.horizon, ENGINE, self.deadline)
-            verdicts.update(more)
-            open_props[:] = [p for p in open_props if p not in more]
+            found = self._counterexample(enc, solver.model(), q.name,
+                                         {u.r.id: u.depth for u in enc.robots})
+            record_counterexample(self.model, found, verdicts, open_props, self.horizon,
+                                  ENGINE, deadline)
 
     def _livelock(self, deadline: float | None) -> PropertyVerdict:
         return livelock_verdict(self.facts, deadline)
