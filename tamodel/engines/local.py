@@ -531,16 +531,15 @@ def step_span(f: FleetFacts, r: RobotFacts, s: Local, kind: int, lo: int, hi: in
     (with lo = hi = 0: the least and most time the step takes)."""
     rate, jit, ph = f.rate, f.jitter, r.phase
     if kind == MOVE:
-        turn = r.turn[rotation(s.head, f.rdir[s.g])]
-        cross = r.cross[f.rdir[s.g] % 2]
-        dlo, dhi = turn + cross - jit, turn + cross + jit
+        took = _turn(f, r, s, kind) + _base(f, r, s, kind)
+        dlo, dhi = took - jit, took + jit
         if f.scan_first:  # the next decision at the first scan from the arrival on
             if ph is not None:
                 return (_scan_from(lo + dlo, ph, rate), _scan_from(hi + dhi, ph, rate),
                         lo + dlo)
             dhi += rate - 1
     elif kind == BACK:
-        cross = r.cross[f.rdir[s.g - 1] % 2]
+        cross = _base(f, r, s, kind)
         dlo, dhi = cross - jit, cross + jit
     elif kind == WAIT or (kind == REPLAN and f.scan_first):
         # the next decision at the scan after the one read (sigma <= T < sigma + rate)
